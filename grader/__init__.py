@@ -1,0 +1,1 @@
+"""The teacher's grading engine: intake -> extract -> sandbox -> check -> report."""

@@ -1,0 +1,41 @@
+"""Command line of the grader: a thin layer over the Python API.
+
+Each sub-command lives in the module named after it; this file only parses
+arguments and dispatches.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m grader",
+        description="Grade the RL assignment kit's notebooks: a class, a demo, or the reference.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.add_parser("lecture", help="recompute the lecture's worked examples with the reference")
+    bench = sub.add_parser("bench", help="benchmarks (timings as ratios; not part of the tests)")
+    bench.add_argument("--runs", type=int, default=200)
+    bench.add_argument("--steps", type=int, default=1000)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    if args.command == "lecture":
+        from grader.lecture import print_lecture_numbers
+
+        return print_lecture_numbers()
+    if args.command == "bench":
+        from grader.bench import run_benchmarks
+
+        return run_benchmarks(runs=args.runs, steps=args.steps)
+    parser.error(f"unknown command {args.command!r}")
+    return 2
