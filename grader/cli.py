@@ -20,6 +20,17 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks (timings as ratios; not part of the tests)")
     bench.add_argument("--runs", type=int, default=200)
     bench.add_argument("--steps", type=int, default=1000)
+    notebooks = sub.add_parser("build-notebooks", help="write notebooks/*.ipynb from their sources")
+    notebooks.add_argument("--check", action="store_true", help="only report stale notebooks")
+    selfcheck = sub.add_parser(
+        "build-selfcheck", help="write the self-checks' public expected results from the reference"
+    )
+    selfcheck.add_argument("--check", action="store_true", help="only report a stale file")
+    release = sub.add_parser(
+        "release", help="write the student bundle (no reference, no hidden cases)"
+    )
+    release.add_argument("--out", required=True, help="directory to create")
+    release.add_argument("--force", action="store_true", help="replace an existing directory")
     return parser
 
 
@@ -37,5 +48,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         from grader.bench import run_benchmarks
 
         return run_benchmarks(runs=args.runs, steps=args.steps)
+    if args.command == "build-notebooks":
+        from grader.build_notebooks import build_all
+
+        return build_all(check=args.check)
+    if args.command == "build-selfcheck":
+        from grader.selfcheck_data import write_expected
+
+        return write_expected(check=args.check)
+    if args.command == "release":
+        from grader.release import main as release_main
+
+        return release_main(args.out, force=args.force)
     parser.error(f"unknown command {args.command!r}")
     return 2

@@ -1,0 +1,332 @@
+"""Public cases of notebook 05, Q-value iteration, Q-learning and SARSA."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+import assignments  # noqa: F401 -- registers the environments
+from assignments.mdp import model_from_env
+from assignments.selfcheck.compare import EXACT, Tolerance, fmt_value
+from assignments.selfcheck.spec import Expect, Failure, Fresh, Named, Property, Replay, call_text
+from assignments.selfcheck.stats import check_rng
+
+# ------------------------------------------------------------------ q_value_iteration
+#: The lecture's optimal values of the 4x3 world (gamma = 1), rounded to 3 digits.
+LECTURE_4X3_VALUES = {(3, 3): 0.918, (1, 3): 0.812, (1, 1): 0.705, (4, 1): 0.388}
+
+#: Two states, two actions: from 0, action 0 stays (reward 1), action 1 moves to 1 with
+#: 0.9 (reward 0) or stays (reward 0); from 1, action 0 pays 2 and returns to 0, action 1
+#: pays 0.5 and stays.
+TWO_STATE_P = np.array(
+    [[[1.0, 0.0], [0.1, 0.9]], [[1.0, 0.0], [0.0, 1.0]]],
+)
+TWO_STATE_R = np.array(
+    [[[1.0, 0.0], [0.0, 0.0]], [[2.0, 0.0], [0.0, 0.5]]],
+)
+
+_HINT_QVI = (
+    "start from Q = 0 and repeat Q_new = sum over s' of P[s, a, s'] * (R[s, a, s'] + gamma * "
+    "max_a' Q[s', a']) until max |Q_new - Q| < tol; terminal states have all-zero rows and stay 0"
+)
+
+
+def _grid_model():
+    env = gym.make("rlcourse/GridWorld4x3-v0")
+    P, R = model_from_env(env)
+    return env.unwrapped, P, R
+
+
+def _lecture_values(fn):
+    grid, P, R = _grid_model()
+    call = call_text("q_value_iteration", (Named("P_4x3", None), Named("R_4x3", None), 1.0))
+    Q = np.asarray(fn(P, R, 1.0), dtype=float)
+    if Q.shape != P.shape[:2]:
+        return Failure(call, f"Q of shape {P.shape[:2]}", f"shape {Q.shape}", hint=_HINT_QVI)
+    for cell, want in LECTURE_4X3_VALUES.items():
+        got = Q[grid.state_of(cell)].max()
+        if abs(got - want) > 5e-4:
+            return Failure(
+                call,
+                "the lecture's V*(3,3) = 0.918, V*(1,3) = 0.812, V*(1,1) = 0.705, V*(4,1) = 0.388",
+                f"max_a Q[{cell}] = {got:.4f}",
+                f"V*{cell}: expected {want}, got {got:.4f}",
+                _HINT_QVI,
+            )
+    return None
+
+
+_frozen = Fresh("gym.make('FrozenLake-v1')", lambda: gym.make("FrozenLake-v1"))
+
+Q_VALUE_ITERATION = [
+    Property("the lecture's 4x3 values, gamma = 1", _lecture_values),
+    Expect(
+        "two states, gamma = 0.9",
+        args=(Named("TWO_STATE_P", TWO_STATE_P), Named("TWO_STATE_R", TWO_STATE_R), 0.9),
+        output="Q",
+        tol=Tolerance(1e-6, 1e-6),
+        hint=_HINT_QVI,
+    ),
+    Expect(
+        "FrozenLake 4x4 (slippery), gamma = 0.95",
+        args=(
+            Fresh("P_frozen", lambda: model_from_env(_frozen.make())[0]),
+            Fresh("R_frozen", lambda: model_from_env(_frozen.make())[1]),
+            0.95,
+        ),
+        output="Q",
+        tol=Tolerance(1e-6, 1e-6),
+        hint=_HINT_QVI,
+    ),
+]
+
+# ---------------------------------------------------------------------- greedy_policy
+_TIES_Q = np.array([[1.0, 2.0, 2.0], [0.0, 0.0, 0.0], [-1.0, -3.0, -0.5]])
+
+
+def _best_actions(s: int) -> list[int]:
+    return np.flatnonzero(_TIES_Q[s] == _TIES_Q[s].max()).tolist()
+
+
+def _an_argmax(fn):
+    call = call_text("greedy_policy", (_TIES_Q,))
+    pi = np.asarray(fn(_TIES_Q.copy()))
+    if pi.shape != (3,) or not np.issubdtype(pi.dtype, np.integer):
+        return Failure(
+            call, "an int array of shape (3,)", fmt_value(pi), hint="np.argmax(Q, axis=1)"
+        )
+    for s, a in enumerate(pi):
+        if not 0 <= a < 3 or _TIES_Q[s, a] != _TIES_Q[s].max():
+            return Failure(
+                call,
+                f"for state {s} one of the actions {_best_actions(s)}",
+                fmt_value(pi),
+                f"policy[{s}] = {a}",
+                "the greedy action of s maximises Q[s, a] over a",
+            )
+    return None
+
+
+GREEDY_POLICY = [
+    Expect(
+        "a unique best action in every state",
+        args=(np.array([[0.0, 1.0], [3.0, -1.0], [0.5, 0.6]]),),
+        output="policy",
+        tol=EXACT,
+        hint="np.argmax(Q, axis=1): one action per state (row)",
+    ),
+    Property("with ties, any maximising action", _an_argmax),
+]
+
+# ------------------------------------------------------------------ replayed updates
+
+
+def _record(env_id: str, n: int, seed: int) -> list[tuple]:
+    """``n`` steps ``(s, a, r, s_next, terminated)`` of random play, episodes back to back."""
+    env = gym.make(env_id)
+    rng = check_rng(seed)
+    s, _ = env.reset(seed=seed)
+    steps = []
+    for _ in range(n):
+        a = int(rng.integers(env.action_space.n))
+        s_next, r, terminated, truncated, _ = env.step(a)
+        steps.append((int(s), a, float(r), int(s_next), bool(terminated)))
+        s = s_next
+        if terminated or truncated:
+            s, _ = env.reset()
+    return steps
+
+
+#: 40 random steps in the A-E world (6 states x 4 actions), exits included.
+CROSS_STEPS = _record("rlcourse/Cross-v0", 40, 21)
+_Q0 = np.round(check_rng(22).normal(size=(6, 4)), 2)
+_Q0[5] = 0.0  # the terminal state
+
+
+def _returned(out, Q):
+    if out is None:
+        raise TypeError("your function returned None; return Q")
+    return np.asarray(out, dtype=float)
+
+
+def _q_step(fn, Q, step):
+    s, a, r, s_next, terminated = step
+    return _returned(fn(Q.copy(), s, a, r, s_next, terminated, 0.5, 0.9), Q)
+
+
+def _sarsa_items():
+    items = []
+    for i, (s, a, r, s_next, terminated) in enumerate(CROSS_STEPS):
+        a_next = CROSS_STEPS[i + 1][1] if i + 1 < len(CROSS_STEPS) and not terminated else 0
+        items.append((s, a, r, s_next, a_next, terminated))
+    return items
+
+
+def _sarsa_step(fn, Q, step):
+    s, a, r, s_next, a_next, terminated = step
+    return _returned(fn(Q.copy(), s, a, r, s_next, a_next, terminated, 0.5, 0.9), Q)
+
+
+def _shown_step(step) -> str:
+    s, a, r, s_next, *rest = step
+    text = f"s={s}, a={a}, r={r:g}, s'={s_next}"
+    if len(rest) == 2:
+        text += f", a'={rest[0]}"
+    return text + (", terminated" if rest[-1] else "")
+
+
+_HINT_Q = (
+    "target = r if terminated else r + gamma * max(Q[s_next]); "
+    "Q[s, a] += alpha * (target - Q[s, a]); return Q"
+)
+_HINT_SARSA = (
+    "target = r if terminated else r + gamma * Q[s_next, a_next] (the action actually taken "
+    "next, not the max); Q[s, a] += alpha * (target - Q[s, a]); return Q"
+)
+_Q_SMALL = np.array([[0.0, 0.0], [2.0, 4.0]])
+
+Q_LEARNING_UPDATE = [
+    Expect(
+        "one step 0 -> 1 with reward -1, alpha = 0.5, gamma = 0.9",
+        args=(_Q_SMALL, 0, 1, -1.0, 1, False, 0.5, 0.9),
+        output="Q",
+        hint=_HINT_Q,
+    ),
+    Expect(
+        "a step that terminates: no future value",
+        args=(_Q_SMALL, 0, 0, 5.0, 1, True, 0.5, 0.9),
+        output="Q",
+        hint=_HINT_Q,
+    ),
+    Replay(
+        "40 recorded steps in the A-E world (CROSS_STEPS)",
+        start=lambda: _Q0.copy(),
+        items=CROSS_STEPS,
+        step=_q_step,
+        shown=_shown_step,
+        call="Q = q_learning_update(Q, s, a, r, s_next, terminated, 0.5, 0.9) for each step",
+        output="Q",
+        hint=_HINT_Q,
+    ),
+]
+
+SARSA_UPDATE = [
+    Expect(
+        "one step 0 -> 1 with reward -1, next action 0",
+        args=(_Q_SMALL, 0, 1, -1.0, 1, 0, False, 0.5, 0.9),
+        output="Q",
+        hint=_HINT_SARSA,
+    ),
+    Expect(
+        "a step that terminates: no future value",
+        args=(_Q_SMALL, 0, 0, 5.0, 1, 1, True, 0.5, 0.9),
+        output="Q",
+        hint=_HINT_SARSA,
+    ),
+    Replay(
+        "40 recorded steps in the A-E world, with the next actions",
+        start=lambda: _Q0.copy(),
+        items=_sarsa_items(),
+        step=_sarsa_step,
+        shown=_shown_step,
+        call="Q = sarsa_update(Q, s, a, r, s_next, a_next, terminated, 0.5, 0.9) for each step",
+        output="Q",
+        hint=_HINT_SARSA,
+    ),
+]
+
+# ------------------------------------------------------------- q_learning and sarsa
+_cliff = Fresh("gym.make('CliffWalking-v1')", lambda: gym.make("CliffWalking-v1"))
+
+
+def greedy_return(Q, max_steps: int = 100) -> float:
+    """The return of following ``argmax Q`` from CliffWalking's start (deterministic)."""
+    env = _cliff.make()
+    s, _ = env.reset(seed=0)
+    total = 0.0
+    for _ in range(max_steps):
+        s, r, terminated, truncated, _ = env.step(int(np.argmax(Q[s])))
+        total += r
+        if terminated or truncated:
+            break
+    return total
+
+
+def _learner_shape_and_seed(name: str, hint: str):
+    def run(fn):
+        kwargs = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3}
+        call = call_text(name, (_cliff, 20), kwargs)
+        a = np.asarray(fn(_cliff.make(), 20, **kwargs), dtype=float)
+        if a.shape != (48, 4):
+            return Failure(call, "Q of shape (48, 4)", f"shape {a.shape}", hint=hint)
+        b = np.asarray(fn(_cliff.make(), 20, **kwargs), dtype=float)
+        if not np.array_equal(a, b):
+            return Failure(
+                call + ", twice",
+                "the same Q both times",
+                "different Q tables",
+                hint="make the behaviour's generator with make_rng(seed) and reset the "
+                "environment with env.reset(seed=seed) before the first episode",
+            )
+        return None
+
+    return run
+
+
+def _learns_path(name: str, want: str, ok, hint: str):
+    def run(fn):
+        kwargs = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0}
+        call = call_text(name, (_cliff, 500), kwargs)
+        Q = np.asarray(fn(_cliff.make(), 500, **kwargs), dtype=float)
+        if Q.shape != (48, 4):
+            return Failure(call, "Q of shape (48, 4)", f"shape {Q.shape}", hint=hint)
+        G = greedy_return(Q)
+        if not ok(G):
+            return Failure(call, want, f"the greedy policy's return is {G:g}", hint=hint)
+        return None
+
+    return run
+
+
+_HINT_QL = (
+    "per episode: reset, then until terminated or truncated: a = epsilon_greedy(Q[s], epsilon, "
+    "rng); step; q_learning_update(...); s = s_next"
+)
+_HINT_SL = (
+    "choose a before the loop; in the loop: step, choose a_next = epsilon_greedy(Q[s_next], ...), "
+    "sarsa_update(... a_next ...), then s, a = s_next, a_next"
+)
+
+Q_LEARNING = [
+    Property(
+        "Q has one row per state; one seed, one result",
+        _learner_shape_and_seed("q_learning", _HINT_QL),
+    ),
+    Property(
+        "CliffWalking: the greedy policy walks the optimal path (return -13)",
+        _learns_path("q_learning", "return -13 along the cliff edge", lambda G: G == -13, _HINT_QL),
+    ),
+]
+SARSA = [
+    Property(
+        "Q has one row per state; one seed, one result", _learner_shape_and_seed("sarsa", _HINT_SL)
+    ),
+    Property(
+        "CliffWalking: the greedy policy reaches the goal",
+        _learns_path(
+            "sarsa",
+            "a path to the goal (return between -100 and -13)",
+            lambda G: -100 < G <= -13,
+            _HINT_SL,
+        ),
+    ),
+]
+
+CASES = {
+    "q_learning.q_value_iteration": Q_VALUE_ITERATION,
+    "q_learning.greedy_policy": GREEDY_POLICY,
+    "q_learning.q_learning_update": Q_LEARNING_UPDATE,
+    "q_learning.sarsa_update": SARSA_UPDATE,
+    "q_learning.q_learning": Q_LEARNING,
+    "q_learning.sarsa": SARSA,
+}

@@ -1,0 +1,232 @@
+"""Public cases of notebook 04, TD(0) and the exponential moving average."""
+
+from __future__ import annotations
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+
+import assignments  # noqa: F401 -- registers the environments
+from assignments.episodes import CROSS_EPISODES, GRID_TRIALS, TD_EXAMPLE_V0
+from assignments.selfcheck.compare import Tolerance, fmt_value
+from assignments.selfcheck.spec import Expect, Failure, Fresh, Named, Property, Replay, call_text
+
+# The notebook asks V(B) and V(C) of the lecture's TD example (alpha = 0.5, gamma = 1)
+# and the weight of x0 for n = 10, alpha = 0.1 by hand: no case computes those.
+
+_HINT_TD = (
+    "V(s) <- V(s) + alpha * (r + gamma * V(s') - V(s)); read missing states as 0 "
+    "(V.get(s_next, 0.0)), which also makes a terminal s' worth 0; return the dict"
+)
+
+_lecture_4x3 = Named("{(1,3): 0.84, (2,3): 0.92}", {(1, 3): 0.84, (2, 3): 0.92})
+
+TD0_UPDATE = [
+    Expect(
+        "the lecture's 4x3 step (1,3) -> (2,3), alpha = 1: the new value is the target 0.88",
+        args=(_lecture_4x3, (1, 3), -0.04, (2, 3), 1.0, 1.0),
+        output="V",
+        hint=_HINT_TD,
+    ),
+    Expect(
+        "the same step with alpha = 0.5: halfway from 0.84 to the target",
+        args=(_lecture_4x3, (1, 3), -0.04, (2, 3), 0.5, 1.0),
+        output="V",
+        hint=_HINT_TD,
+    ),
+    Expect(
+        "a state not yet in V counts as 0, gamma = 0.9",
+        args=({"C": 2.0}, "B", -1.0, "C", 0.5, 0.9),
+        output="V",
+        hint=_HINT_TD,
+    ),
+    Expect(
+        "into the terminal state x (value 0)",
+        args=({"D": 8.0}, "D", 10.0, "x", 0.5, 0.9),
+        output="V",
+        hint=_HINT_TD,
+    ),
+    Expect(
+        "the lecture's (C, east, D), -2 from V(D) = 8, but with gamma = 0.9",
+        args=(Named("TD_EXAMPLE_V0", TD_EXAMPLE_V0), "C", -2.0, "D", 0.5, 0.9),
+        output="V",
+        hint=_HINT_TD,
+    ),
+]
+
+# ---------------------------------------------------------------------- td0_evaluate
+_HINT_EVAL = (
+    "start from a copy of V0 (or {}), then apply td0_update to every step (s, a, r, s') of "
+    "every episode, in order"
+)
+
+
+def _v0_unchanged(fn):
+    V0 = dict(TD_EXAMPLE_V0)
+    fn(copy.deepcopy(CROSS_EPISODES), 0.5, 1.0, V0)
+    if V0 != TD_EXAMPLE_V0:
+        return Failure(
+            call_text(
+                "td0_evaluate",
+                (Named("CROSS_EPISODES", None), 0.5, 1.0, Named("V0", None)),
+            ),
+            f"V0 unchanged: {fmt_value(TD_EXAMPLE_V0)}",
+            f"V0 = {fmt_value(V0)} afterwards",
+            hint="copy V0 first (V = dict(V0)): functions never change the caller's dict",
+        )
+    return None
+
+
+TD0_EVALUATE = [
+    Expect(
+        "the three 4x3 trials, alpha = 0.5, gamma = 1",
+        args=(Named("GRID_TRIALS", GRID_TRIALS), 0.5, 1.0),
+        output="V",
+        hint=_HINT_EVAL,
+    ),
+    Replay(
+        "the A-E episodes from TD_EXAMPLE_V0, one episode at a time",
+        start=lambda: dict(TD_EXAMPLE_V0),
+        items=CROSS_EPISODES,
+        step=lambda fn, V, episode: fn([copy.deepcopy(episode)], 0.5, 1.0, V),
+        shown=lambda episode: " -> ".join(str(s) for s, *_ in episode),
+        call="V = td0_evaluate([episode], alpha=0.5, gamma=1.0, V0=V) for each A-E episode",
+        output="V",
+        hint=_HINT_EVAL,
+    ),
+    Property("V0 is left unchanged", _v0_unchanged),
+]
+
+# ----------------------------------------------------------------------- td0_online
+_N, _E, _S, _W = 0, 1, 2, 3
+#: On the 4x3 world without noise: (1,1) north, (1,2) north, then east along the top.
+#: States in reading order: (1,3) (2,3) (3,3) (4,3) (1,2) (3,2) (4,2) (1,1) (2,1) (3,1) (4,1) x.
+TOP_PATH_POLICY = np.array([_E, _E, _E, _N, _N, _N, _N, _N, _W, _W, _W, _N])
+_quiet_4x3 = Fresh(
+    "gym.make('rlcourse/GridWorld4x3-v0', noise=0.0)",
+    lambda: gym.make("rlcourse/GridWorld4x3-v0", noise=0.0),
+)
+_noisy_4x3 = Fresh(
+    "gym.make('rlcourse/GridWorld4x3-v0')", lambda: gym.make("rlcourse/GridWorld4x3-v0")
+)
+_quiet_cross = Fresh(
+    "gym.make('rlcourse/Cross-v0', noise=0.0)", lambda: gym.make("rlcourse/Cross-v0", noise=0.0)
+)
+#: Cross states A B C D E x: B east, C east, E north (A and D exit whatever the action).
+CROSS_POLICY_ARRAY = np.array([_N, _E, _E, _N, _N, _N])
+_HINT_ONLINE = (
+    "env.reset(seed=seed) once before the first episode and env.reset() before the others; "
+    "act with policy[s]; after each step V[s] += alpha * (target - V[s]) with target = r when "
+    "the step terminated, else r + gamma * V[s_next]; a truncated episode just stops"
+)
+
+
+def _online_same_seed(fn):
+    kwargs = {"alpha": 0.1, "gamma": 1.0, "seed": 4}
+    policy = TOP_PATH_POLICY.copy()
+    a = np.asarray(fn(_noisy_4x3.make(), policy, 30, **kwargs), dtype=float)
+    b = np.asarray(fn(_noisy_4x3.make(), policy, 30, **kwargs), dtype=float)
+    if a.shape != b.shape or not np.array_equal(a, b):
+        return Failure(
+            call_text("td0_online", (_noisy_4x3, Named("TOP_PATH_POLICY", None), 30), kwargs)
+            + ", twice",
+            "the same V both times",
+            f"{fmt_value(a)} and {fmt_value(b)}",
+            hint="the only randomness is the environment's: seed it with env.reset(seed=seed)",
+        )
+    return None
+
+
+TD0_ONLINE = [
+    Expect(
+        "the 4x3 world without noise, along the top, 5 episodes",
+        args=(_quiet_4x3, Named("TOP_PATH_POLICY", TOP_PATH_POLICY), 5),
+        kwargs={"alpha": 0.5, "gamma": 1.0, "seed": 0},
+        output="V",
+        tol=Tolerance(1e-9, 1e-9),
+        hint=_HINT_ONLINE,
+    ),
+    Expect(
+        "the A-E world without noise (starts in B or E), 8 episodes",
+        args=(_quiet_cross, Named("CROSS_POLICY_ARRAY", CROSS_POLICY_ARRAY), 8),
+        kwargs={"alpha": 0.5, "gamma": 0.9, "seed": 3},
+        output="V",
+        tol=Tolerance(1e-9, 1e-9),
+        hint=_HINT_ONLINE,
+    ),
+    Expect(
+        "a policy that bumps into the wall forever: episodes end by the time limit",
+        args=(_quiet_4x3, Named("always_west", np.full(12, _W)), 3),
+        kwargs={"alpha": 0.5, "gamma": 0.9, "seed": 0},
+        output="V",
+        tol=Tolerance(1e-9, 1e-9),
+        hint="a truncated episode (truncated=True, terminated=False) stops, but its last "
+        "target still bootstraps: r + gamma * V[s_next]",
+    ),
+    Property("one seed, one result (the noisy 4x3 world)", _online_same_seed),
+]
+
+# ----------------------------------------------------------------------------- EMA
+_HINT_EMA = "m = x0; for each x: m = (1 - alpha) * m + alpha * x, and record m (one value per x)"
+
+
+def _weights_sum_to_one(fn):
+    n, alpha = 10, 0.1
+    call = call_text("ema_weights", (n, alpha))
+    w = np.asarray(fn(n, alpha), dtype=float)
+    if w.shape != (n + 1,):
+        return Failure(
+            call,
+            f"{n + 1} weights (x_n ... x_1, then x0)",
+            f"shape {w.shape}",
+            hint="n + 1 weights",
+        )
+    if not np.isclose(w.sum(), 1.0):
+        where = f"they sum to {w.sum():.6g}; with x0's weight (the last one) they must sum to 1"
+        return Failure(call, "weights that sum to 1", fmt_value(w), where, hint=_HINT_WEIGHTS)
+    ratios = w[1:n] / w[: n - 1]
+    if not np.allclose(ratios, 1 - alpha):
+        return Failure(
+            call,
+            f"each sample weighs (1 - alpha) = {1 - alpha:g} times the one after it",
+            fmt_value(w),
+            f"ratios {fmt_value(ratios)}",
+            hint=_HINT_WEIGHTS,
+        )
+    return None
+
+
+_HINT_WEIGHTS = (
+    "unroll m_n = (1 - alpha) m_{n-1} + alpha x_n: x_{n-j} weighs alpha (1 - alpha)^j and x0 "
+    "what is left after n steps of forgetting"
+)
+
+EMA = [
+    Expect("xs = 1, 2, 3, 4 with alpha = 0.5", args=([1.0, 2.0, 3.0, 4.0], 0.5), hint=_HINT_EMA),
+    Expect(
+        "starting from x0 = 10", args=([0.0, 0.0, 6.0], 0.25), kwargs={"x0": 10.0}, hint=_HINT_EMA
+    ),
+    Expect(
+        "alpha = 1 forgets everything but the last sample",
+        args=([3.0, -1.0, 2.0], 1.0),
+        hint=_HINT_EMA,
+    ),
+    Expect("no samples", args=([], 0.3), hint="one value per sample: none"),
+]
+EMA_WEIGHTS = [
+    Expect("n = 3, alpha = 0.5", args=(3, 0.5), hint=_HINT_WEIGHTS),
+    Expect("n = 0: only x0", args=(0, 0.3), hint=_HINT_WEIGHTS),
+    Expect("alpha = 1", args=(4, 1.0), hint=_HINT_WEIGHTS),
+    Property(
+        "n = 10, alpha = 0.1: the weights sum to 1 and decay geometrically", _weights_sum_to_one
+    ),
+]
+
+CASES = {
+    "td_learning.td0_update": TD0_UPDATE,
+    "td_learning.td0_evaluate": TD0_EVALUATE,
+    "td_learning.td0_online": TD0_ONLINE,
+    "td_learning.ema": EMA,
+    "td_learning.ema_weights": EMA_WEIGHTS,
+}

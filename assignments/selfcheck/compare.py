@@ -1,0 +1,229 @@
+"""Compare a student's result with an expected one and say *where* they differ.
+
+:func:`compare` walks numbers, arrays, lists, tuples and dicts together and returns
+``None`` when they agree (within the tolerance) or a :class:`Difference` naming the
+first place they do not: ``V['C']: expected 4, got 9 (2 more differences)``.
+
+Conventions of the kit: a dict of values treats a missing key as 0.0 (so a student
+may include or leave out terminal states), and an array may be returned for a list.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Mapping
+from dataclasses import dataclass
+from numbers import Integral, Real
+from typing import Any
+
+import numpy as np
+
+from assignments.selfcheck import messages as msg
+
+__all__ = ["Difference", "Tolerance", "compare", "fmt_value"]
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """``|got - expected| <= atol + rtol * |expected|`` for floats; ints compare exactly."""
+
+    atol: float = 1e-9
+    rtol: float = 1e-7
+
+
+EXACT = Tolerance(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Difference:
+    """Where a result differs: a one-line ``where`` plus what was expected and received."""
+
+    where: str
+    expected: str
+    got: str
+
+
+def fmt_value(x: Any, limit: int = 160) -> str:
+    """A short, readable rendering of a value (numbers with up to 6 significant digits)."""
+    text = _fmt(x)
+    return text if len(text) <= limit else text[: limit - 5] + " ...]"
+
+
+def _fmt(x: Any) -> str:
+    if isinstance(x, bool | np.bool_):
+        return repr(bool(x))
+    if isinstance(x, Integral):
+        return str(int(x))
+    if isinstance(x, Real):
+        return _fmt_float(float(x))
+    if isinstance(x, np.ndarray):
+        with np.printoptions(precision=4, suppress=True, threshold=40, edgeitems=3):
+            text = np.array2string(x, separator=", ", max_line_width=10_000)
+        return f"array({' '.join(text.split())})"
+    if isinstance(x, Mapping):
+        return "{" + ", ".join(f"{k!r}: {_fmt(v)}" for k, v in x.items()) + "}"
+    if isinstance(x, tuple):
+        inner = ", ".join(_fmt(v) for v in x)
+        return f"({inner},)" if len(x) == 1 else f"({inner})"
+    if isinstance(x, list):
+        return "[" + ", ".join(_fmt(v) for v in x) + "]"
+    return repr(x)
+
+
+def _fmt_float(x: float) -> str:
+    text = f"{x:.6g}"
+    return text + ".0" if text.lstrip("-").isdigit() else text
+
+
+def _type_name(x: Any) -> str:
+    if isinstance(x, np.ndarray):
+        return f"an array of shape {x.shape}"
+    return f"{type(x).__name__} {fmt_value(x, 60)}"
+
+
+def _is_number(x: Any) -> bool:
+    if isinstance(x, bool | np.bool_):
+        return False
+    if isinstance(x, Real):
+        return True
+    return isinstance(x, np.ndarray) and x.ndim == 0 and np.issubdtype(x.dtype, np.number)
+
+
+def _close(expected: float, got: float, tol: Tolerance) -> bool:
+    if math.isnan(expected):
+        return math.isnan(got)
+    if math.isinf(expected):
+        return got == expected
+    return abs(got - expected) <= tol.atol + tol.rtol * abs(expected)
+
+
+def _plural(n: int) -> str:
+    return "" if n == 1 else "s"
+
+
+def _value_difference(path: str, expected: Any, got: Any, more: int = 0) -> Difference:
+    where = msg.WHERE_VALUE.format(path=path, expected=fmt_value(expected), got=fmt_value(got))
+    if more:
+        where += msg.WHERE_MORE.format(n=more, s=_plural(more))
+    return Difference(where, fmt_value(expected), fmt_value(got))
+
+
+def _type_difference(path: str, expected: str, got: Any) -> Difference:
+    where = msg.WHERE_TYPE.format(path=path, expected_type=expected, got_type=_type_name(got))
+    return Difference(where, expected, _type_name(got))
+
+
+def compare(
+    expected: Any, got: Any, tol: Tolerance = Tolerance(), path: str = "result"
+) -> Difference | None:
+    """``None`` if ``got`` matches ``expected``, else the first :class:`Difference`.
+
+    Args:
+        expected: the expected value: a number, bool, str, ``np.ndarray``, list, tuple
+            or dict (nested freely).
+        got: the value to check.
+        tol: tolerance for floating-point numbers.
+        path: how to name the value in messages (``"V"``, ``"Q"``, ``"result"``).
+    """
+    diffs = list(_walk(expected, got, tol, path))
+    if not diffs:
+        return None
+    first, *rest = diffs
+    if not rest:
+        return first
+    more = len(rest)
+    where = first.where + msg.WHERE_MORE.format(n=more, s=_plural(more))
+    return Difference(where, first.expected, first.got)
+
+
+def _walk(expected: Any, got: Any, tol: Tolerance, path: str):
+    """Yield a :class:`Difference` for every leaf that differs (type errors stop a branch)."""
+    if isinstance(expected, bool | np.bool_):
+        if not isinstance(got, bool | np.bool_) or bool(got) != bool(expected):
+            yield _value_difference(path, expected, got)
+        return
+    if isinstance(expected, Integral) and tol == EXACT:
+        try:
+            value = operator.index(got)
+        except TypeError:
+            yield _type_difference(path, "an int", got)
+            return
+        if value != int(expected):
+            yield _value_difference(path, expected, got)
+        return
+    if _is_number(expected):
+        if not _is_number(got):
+            yield _type_difference(path, "a number", got)
+        elif not _close(float(expected), float(got), tol):
+            yield _value_difference(path, expected, got)
+        return
+    if isinstance(expected, str):
+        if got != expected:
+            yield _value_difference(path, expected, got)
+        return
+    if isinstance(expected, np.ndarray):
+        yield from _walk_array(expected, got, tol, path)
+        return
+    if isinstance(expected, Mapping):
+        if not isinstance(got, Mapping):
+            yield _type_difference(path, "a dict", got)
+            return
+        keys = list(expected) + [k for k in got if k not in expected]
+        for key in keys:
+            yield from _walk(expected.get(key, 0.0), got.get(key, 0.0), tol, f"{path}[{key!r}]")
+        return
+    if isinstance(expected, tuple):
+        if not isinstance(got, tuple | list) or len(got) != len(expected):
+            what = f"a tuple of {len(expected)}"
+            yield _type_difference(path, what, got)
+            return
+        for i, (e, g) in enumerate(zip(expected, got, strict=True)):
+            yield from _walk(e, g, tol, f"{path}[{i}]")
+        return
+    if isinstance(expected, list):
+        if isinstance(got, np.ndarray) and got.ndim == 1:
+            got = got.tolist()
+        if not isinstance(got, list | tuple):
+            yield _type_difference(path, "a list", got)
+            return
+        if len(got) != len(expected):
+            where = msg.WHERE_LENGTH.format(path=path, expected=len(expected), got=len(got))
+            yield Difference(where, fmt_value(expected), fmt_value(got))
+            return
+        for i, (e, g) in enumerate(zip(expected, got, strict=True)):
+            yield from _walk(e, g, tol, f"{path}[{i}]")
+        return
+    if got != expected:
+        yield _value_difference(path, expected, got)
+
+
+def _walk_array(expected: np.ndarray, got: Any, tol: Tolerance, path: str):
+    if isinstance(got, list | tuple):
+        try:
+            got = np.asarray(got, dtype=float)
+        except (TypeError, ValueError):
+            yield _type_difference(path, f"an array of shape {expected.shape}", got)
+            return
+    numeric = isinstance(got, np.ndarray) and (
+        np.issubdtype(got.dtype, np.number) or got.dtype == np.bool_
+    )
+    if not numeric:
+        yield _type_difference(path, f"a numeric array of shape {expected.shape}", got)
+        return
+    if got.shape != expected.shape:
+        where = msg.WHERE_SHAPE.format(path=path, expected=expected.shape, got=got.shape)
+        yield Difference(where, fmt_value(expected), fmt_value(got))
+        return
+    if np.issubdtype(expected.dtype, np.integer) and tol == EXACT:
+        bad = expected != got
+    else:
+        e, g = expected.astype(float), got.astype(float)
+        with np.errstate(invalid="ignore"):
+            ok = np.abs(g - e) <= tol.atol + tol.rtol * np.abs(e)
+        ok |= (np.isnan(e) & np.isnan(g)) | (np.isinf(e) & (e == g))
+        bad = ~ok
+    for index in np.argwhere(bad):
+        idx = tuple(int(i) for i in index)
+        label = ", ".join(map(str, idx))
+        yield _value_difference(f"{path}[{label}]", expected[idx], got[idx])
