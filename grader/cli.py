@@ -31,6 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     release.add_argument("--out", required=True, help="directory to create")
     release.add_argument("--force", action="store_true", help="replace an existing directory")
+    from grader.commands import add_parsers
+
+    add_parsers(sub)
     return parser
 
 
@@ -44,6 +47,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         from grader.lecture import print_lecture_numbers
 
         return print_lecture_numbers()
+    from grader.commands import COMMANDS, dispatch
+
+    if args.command in COMMANDS or getattr(args, "grading", False):
+        return dispatch(args, parser)
     if args.command == "bench":
         from grader.bench import run_benchmarks
 

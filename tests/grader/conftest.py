@@ -1,0 +1,68 @@
+"""Helpers of the grader's tests: fixture notebooks and classes, written to tmp folders."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+from fixtures.variants import PRELUDE, STANDALONE
+
+from assignments.questions import NOTEBOOKS, TOPICS
+from grader import samples
+from grader.cli import main as cli_main
+
+
+def notebook(
+    topic: str,
+    sources: dict[str, str] | None = None,
+    answers: dict[str, object] | None = None,
+    standalone: bool = True,
+):
+    """The topic's student notebook: the reference (functions that call other graded
+    functions replaced by standalone versions), with ``sources`` written in."""
+    overrides = {**(STANDALONE.get(topic, {}) if standalone else {}), **(sources or {})}
+    return samples.filled(topic, overrides, answers, extra_prelude=PRELUDE)
+
+
+def write_class(root: Path, students: dict[str, dict[str, object]]) -> Path:
+    """``root/<student>/<file>`` for ``{student: {file name or topic: notebook | bytes}}``."""
+    for student, files in students.items():
+        for name, content in files.items():
+            fname = NOTEBOOKS.get(name, name)
+            path = root / student / fname
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if isinstance(content, bytes | str):
+                path.write_bytes(content if isinstance(content, bytes) else content.encode())
+            else:
+                nbformat.write(content, str(path))
+    return root
+
+
+def grade_cli(subs: Path, out: Path, *args: str) -> dict:
+    """Grade through the command line (in this process); the gradebook JSON."""
+    status = cli_main(["grade", str(subs), "--out", str(out), "--quiet", *args])
+    assert status == 0
+    return json.loads((out / "gradebook.json").read_text())
+
+
+def points(book: dict, student: str) -> dict[str, float]:
+    return {qid: q["points"] for qid, q in book["students"][student]["questions"].items()}
+
+
+@pytest.fixture(scope="session")
+def reference_class(tmp_path_factory) -> tuple[Path, Path, dict]:
+    """A graded class: the reference, the stubs, and the GOOD variants."""
+    from fixtures.variants import GOOD
+
+    root = tmp_path_factory.mktemp("reference-class")
+    subs = root / "subs"
+    students = {
+        "reference": {t: samples.filled(t) for t in TOPICS},
+        "stubs": {t: samples.stub_notebook(t) for t in TOPICS},
+        "different": {t: notebook(t, GOOD[t], standalone=False) for t in TOPICS},
+    }
+    write_class(subs, students)
+    book = grade_cli(subs, root / "out", "--jobs", "2")
+    return subs, root / "out", book

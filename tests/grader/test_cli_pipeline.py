@@ -1,0 +1,221 @@
+"""The command line around the engine: determinism, resuming, errors, Gradescope, validate."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import pytest
+from conftest import notebook, write_class
+
+from grader import gradescope, report
+from grader.cli import main as cli_main
+from grader.pipeline import STATE_DIR, grade_class
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def small_class(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("small-class")
+    bad = "def ema(xs, alpha, x0=0.0):\n    return np.zeros(len(xs))\n"
+    students = {
+        f"s{i}": {"td_learning": notebook("td_learning", {"ema": bad} if i % 2 else {})}
+        for i in range(4)
+    }
+    return write_class(root / "subs", students)
+
+
+def test_two_runs_write_identical_gradebooks(small_class, tmp_path):
+    for out in ("a", "b"):
+        assert (
+            cli_main(
+                [
+                    "grade",
+                    str(small_class),
+                    "--out",
+                    str(tmp_path / out),
+                    "--quiet",
+                    "--only",
+                    "td_learning",
+                    "--jobs",
+                    "2",
+                ]
+            )
+            == 0
+        )
+    for name in ("gradebook.csv", "gradebook.json", "summary.txt"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    book = json.loads((tmp_path / "a" / "gradebook.json").read_text())
+    assert book["students"]["s1"]["questions"]["td_learning.ema"]["points"] < 1
+    assert book["students"]["s0"]["total"] == 10
+
+
+def test_resume_skips_students_already_graded(small_class, tmp_path):
+    out = tmp_path / "out"
+    first = grade_class(small_class, out, only=["td_learning"], progress=False)
+    assert first.regraded == 4
+    again = grade_class(small_class, out, only=["td_learning"], progress=False)
+    assert again.regraded == 0
+    (small_class / "s2" / "04_td_learning.ipynb").touch()  # same content: still skipped
+    assert grade_class(small_class, out, only=["td_learning"], progress=False).regraded == 0
+    (out / STATE_DIR / "s3.json").unlink()  # as if interrupted before s3 finished
+    (out / "s3" / f"{report.TMP_PREFIX}feedback.md.123").write_text("half a file")
+    third = grade_class(small_class, out, only=["td_learning"], progress=False)
+    assert third.regraded == 1
+    assert not list(out.rglob(report.TMP_PREFIX + "*"))
+    assert grade_class(small_class, out, only=["td_learning.ema"], progress=False).regraded == 4
+
+
+def test_interrupted_run_finishes_when_started_again(small_class, tmp_path):
+    out = tmp_path / "out"
+    cmd = [
+        sys.executable,
+        "-m",
+        "grader",
+        "grade",
+        str(small_class),
+        "--out",
+        str(out),
+        "--only",
+        "td_learning",
+        "--quiet",
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list((out / STATE_DIR).glob("*.json")):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(list((out / STATE_DIR).glob("*.json")))
+    assert 1 <= done < 4
+    for path in out.rglob("*.json"):
+        json.loads(path.read_text())  # nothing half-written
+    book = grade_class(small_class, out, only=["td_learning"], progress=False)
+    assert book.regraded == 4 - done
+    fresh = grade_class(small_class, tmp_path / "fresh", only=["td_learning"], progress=False)
+    assert (out / "gradebook.json").read_bytes() == (
+        tmp_path / "fresh" / "gradebook.json"
+    ).read_bytes()
+    assert fresh.regraded == 4
+
+
+def test_teacher_errors_are_messages_with_suggestions(tmp_path, capsys, small_class):
+    assert (
+        cli_main(
+            [
+                "grade",
+                str(small_class),
+                "--out",
+                str(tmp_path / "o"),
+                "--only",
+                "bandits.epsilon_greedyy",
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert (
+        "unknown question id 'bandits.epsilon_greedyy'. Did you mean "
+        "'bandits.epsilon_greedy'" in err
+    )
+    assert cli_main(["grade", str(tmp_path / "missing"), "--out", str(tmp_path / "o")]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+
+
+def test_python_dash_m_grader_grade(small_class, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "grader",
+            "grade",
+            str(small_class),
+            "--out",
+            str(out),
+            "--only",
+            "td_learning.ema",
+            "--jobs",
+            "2",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "[4/4]" in proc.stderr  # the progress display
+    assert "s1" in proc.stdout and "graded 4 students" in proc.stdout
+    rows = (out / "gradebook.csv").read_text().splitlines()
+    assert rows[0] == "student,total,max_total,td_learning.ema"
+    assert rows[2].startswith("s1,0,1,") or rows[2].startswith("s1,0.")
+
+
+def test_gradescope_build_and_run(tmp_path):
+    assert gradescope.build(tmp_path / "gs") == 0
+    for name in ("setup.sh", "run_autograder"):
+        assert os.access(tmp_path / "gs" / name, os.X_OK)
+    with zipfile.ZipFile(tmp_path / "gs" / "autograder.zip") as zf:
+        names = set(zf.namelist())
+    assert {
+        "setup.sh",
+        "run_autograder",
+        "grader/worker.py",
+        "solutions/bandits.py",
+        "pyproject.toml",
+    } <= names
+    root = tmp_path / "autograder"
+    sub = root / "submission"
+    write_class(
+        root,
+        {
+            "submission": {
+                "bandits": notebook("bandits"),
+                "td_learning": notebook(
+                    "td_learning", {"ema": "def ema(xs, alpha, x0=0.0):\n    return 0\n"}
+                ),
+            }
+        },
+    )
+    env = {**os.environ, "AUTOGRADER_ROOT": str(root), "PYTHON": sys.executable}
+    (root / "source").symlink_to(REPO)
+    proc = subprocess.run(
+        ["bash", str(tmp_path / "gs" / "run_autograder")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((root / "results" / "results.json").read_text())
+    tests = {t["name"].split(":")[0]: t for t in results["tests"]}
+    assert (
+        tests["bandits.epsilon_greedy"]["score"]
+        == tests["bandits.epsilon_greedy"]["max_score"]
+        == 2.0
+    )
+    assert tests["td_learning.ema"]["score"] < 1 and tests["td_learning.ema"]["status"] == "failed"
+    assert tests["q_learning.q_learning"]["score"] == 0  # no notebook: not gradable
+    assert all(t["visibility"] == "visible" and "output" in t for t in results["tests"])
+    assert results["score"] == sum(t["score"] for t in results["tests"])
+    assert sub.is_dir()
+
+
+def test_gradescope_run_needs_its_layout(tmp_path):
+    from grader.errors import GradescopeLayoutError
+
+    with pytest.raises(GradescopeLayoutError, match="ROOT/submission"):
+        gradescope.run(tmp_path)
+
+
+def test_validate_command():
+    assert cli_main(["validate"]) == 0

@@ -1,0 +1,166 @@
+"""The rendered feedback: what was expected, what came back, where they differ.
+
+Message templates are constants (:mod:`grader.check`, :mod:`grader.grade`, ...);
+these tests render them for known mistakes and compare the exact text.
+"""
+
+from __future__ import annotations
+
+import json
+
+import nbformat
+import pytest
+from conftest import notebook
+from fixtures.variants import MISTAKES
+
+from grader import check, grade
+from grader.grade import grade_notebook
+from grader.intake import TopicNotebook
+from grader.sandbox import Sandbox
+from grader.specs import stats
+
+BY_NAME = {m.name: m for m in MISTAKES}
+
+
+@pytest.fixture(scope="module")
+def sandbox():
+    with Sandbox() as sb:
+        yield sb
+
+
+def graded(sandbox, topic, sources=None, answers=None, only=None, nb=None):
+    nb = nb if nb is not None else notebook(topic, sources, answers)
+    tnb = TopicNotebook(topic, "nb.ipynb", json.loads(nbformat.writes(nb)), None)
+    return grade_notebook(tnb, only, sandbox).questions
+
+
+def test_frequency_message_and_tie_hint(sandbox):
+    m = BY_NAME["argmax_ties"]
+    q = graded(sandbox, "bandits", m.sources, only=[m.qid])[m.qid]
+    case = q.cases[1]  # Q = [1, 3, 3, 0, 3], epsilon = 0
+    assert case.message == stats.MSG_FREQ.format(
+        a=1,
+        got=1.0,
+        n=3000,
+        want=1 / 3,
+        lo=1 / 3 - stats.Z_LIMIT * (3000 * 2 / 9) ** 0.5 / 3000,
+        hi=1 / 3 + stats.Z_LIMIT * (3000 * 2 / 9) ** 0.5 / 3000,
+    )
+    assert case.message.startswith(
+        "action 1 was chosen in 100.0% of 3000 draws; a correct "
+        "implementation chooses it with probability 33.3%"
+    )
+    assert "np.argmax always returns the first maximum" in case.hint
+    assert q.message == grade.MSG_SOME.format(passed=6, n=8)
+
+
+def test_replay_message_names_the_first_step(sandbox):
+    m = BY_NAME["td_no_gamma"]
+    q = graded(sandbox, "td_learning", m.sources, only=[m.qid])[m.qid]
+    case = next(c for c in q.cases if c.label.startswith("V = {'C': 2"))
+    detail = check.MSG_VALUE.format(where="V['B']", want="0.08", got="0.1")
+    assert case.message == check.MSG_STEP.format(step=1, step_input="B -> C", detail=detail)
+    assert case.message == "first differs at step 1 (B -> C): V['B']: expected 0.08, got 0.1"
+
+
+def test_hidden_cases_do_not_give_the_answer_away(sandbox):
+    m = BY_NAME["td_no_gamma"]
+    q = graded(sandbox, "td_learning", m.sources, only=[m.qid])[m.qid]
+    hidden = [c for c in q.cases if not c.public and not c.passed]
+    assert hidden
+    for c in hidden:
+        assert c.label.startswith("hidden: ")
+        assert "expected" not in c.message and not c.expected and not c.got
+        assert c.message.startswith("wrong value from step")
+        assert c.detail  # the teacher still sees the full message
+
+
+def test_dict_message_and_mutation(sandbox):
+    m = BY_NAME["mutates_v0"]
+    q = graded(sandbox, "td_learning", m.sources, only=[m.qid])[m.qid]
+    case = next(c for c in q.cases if "V0 = TD_EXAMPLE_V0" in c.label)
+    assert case.score == 0.5
+    mutated = next(p for p in case.parts if p["message"].startswith("changed"))
+    assert mutated["message"] == check.MSG_MUTATED.format(arg="V0")
+
+
+def test_numeric_answer_message(sandbox):
+    q = graded(
+        sandbox,
+        "bandits",
+        answers={"ANSWER_EXERCISE_2_1": 0.5},
+        only=["bandits.ANSWER_EXERCISE_2_1"],
+    )["bandits.ANSWER_EXERCISE_2_1"]
+    assert (q.status, q.points) == ("failed", 0.0)
+    assert q.cases[0].message == check.REASON_VALUE  # never the expected number
+    q = graded(
+        sandbox,
+        "bandits",
+        answers={"ANSWER_EXERCISE_2_1": 0.75},
+        only=["bandits.ANSWER_EXERCISE_2_1"],
+    )["bandits.ANSWER_EXERCISE_2_1"]
+    assert q.status == "passed"
+
+
+def test_stub_and_missing_function_messages(sandbox):
+    from grader import samples
+
+    stub = samples.stub_notebook("exploration")
+    qs = graded(sandbox, "exploration", nb=stub)
+    assert qs["exploration.ucb_action"].message == grade.MSG_STUB.format(name="ucb_action")
+    nb = notebook("exploration", {"ucb_action": "def ucb_actoin(Q, N, t, c):\n    return 0\n"})
+    for cell in nb.cells:  # the student renamed the function
+        cell.source = cell.source.replace("def ucb_action(", "def ucb_actoin(")
+    q = graded(sandbox, "exploration", nb=nb)["exploration.ucb_action"]
+    assert q.status == "not_attempted"
+    assert q.message == grade.MSG_MISSING_FN.format(
+        name="ucb_action", suggest=" Did you mean 'ucb_actoin'?"
+    )
+
+
+def test_error_status_and_knock_on_note(sandbox):
+    m = BY_NAME["td_key_error"]
+    nb = notebook("td_learning", m.sources, standalone=False)  # td0_evaluate uses it
+    qs = graded(
+        sandbox, "td_learning", nb=nb, only=["td_learning.td0_update", "td_learning.td0_evaluate"]
+    )
+    update = qs["td_learning.td0_update"]
+    raised = [c for c in update.cases if "KeyError" in c.message]
+    assert raised and "d.get(key, 0.0)" in raised[0].hint
+    evaluate = qs["td_learning.td0_evaluate"]
+    assert evaluate.message.endswith(grade.MSG_CALLS.format(callee="td0_update"))
+
+
+def test_timeout_and_crash_statuses(sandbox):
+    loops = "def greedy_probability(epsilon, k):\n    while True:\n        pass\n"
+    dies = "def update_sample_average(Q, N, action, reward):\n    import os\n    os._exit(3)\n"
+    qs = graded(
+        sandbox,
+        "bandits",
+        {"greedy_probability": loops, "update_sample_average": dies},
+        only=[
+            "bandits.greedy_probability",
+            "bandits.update_sample_average",
+            "bandits.ANSWER_EXERCISE_2_1",
+        ],
+    )
+    t = qs["bandits.greedy_probability"]
+    assert (t.status, t.points) == ("timeout", 0.0), t.message
+    assert t.message == grade.MSG_TIMEOUT.format(limit=10.0, done=0, n=len(t.cases))
+    c = qs["bandits.update_sample_average"]
+    assert (c.status, c.points) == ("error", 0.0)
+    assert "exited (status 3)" in c.message
+    assert qs["bandits.ANSWER_EXERCISE_2_1"].status == "passed"  # grading went on
+
+
+def test_cells_out_of_order_and_last_definition_wins(sandbox):
+    nb = notebook("td_learning")
+    nb.cells.reverse()  # imports after the definitions that annotate with np.ndarray
+    qs = graded(sandbox, "td_learning", nb=nb)
+    assert {q.status for q in qs.values()} == {"passed"}
+    nb = notebook("td_learning")
+    nb.cells.append(
+        nbformat.v4.new_code_cell("def td0_update(V, s, r, s_next, alpha, gamma):\n    return {}\n")
+    )
+    q = graded(sandbox, "td_learning", nb=nb, only=["td_learning.td0_update"])
+    assert q["td_learning.td0_update"].status == "failed"

@@ -1,0 +1,81 @@
+"""Fixture classes graded end to end through the command line.
+
+The reference earns full marks, the stubs zero, correct solutions written
+differently full marks, and every typical mistake loses points on its own
+question and nowhere else.
+"""
+
+from __future__ import annotations
+
+import pytest
+from conftest import grade_cli, notebook, points, write_class
+from fixtures.variants import MISTAKES
+
+from assignments.questions import QUESTIONS, TOPICS, get_question, questions_for
+
+
+def test_reference_earns_full_marks(reference_class):
+    _, _, book = reference_class
+    for q in QUESTIONS:
+        got = book["students"]["reference"]["questions"][q.id]
+        assert (got["status"], got["points"]) == ("passed", q.points), (q.id, got["message"])
+
+
+def test_stubs_earn_zero_not_attempted(reference_class):
+    _, _, book = reference_class
+    for q in QUESTIONS:
+        got = book["students"]["stubs"]["questions"][q.id]
+        assert (got["status"], got["points"]) == ("not_attempted", 0.0), q.id
+        assert got["message"].startswith("not attempted")
+
+
+def test_differently_written_solutions_earn_full_marks(reference_class):
+    _, _, book = reference_class
+    lost = {
+        qid: q["message"]
+        for qid, q in book["students"]["different"]["questions"].items()
+        if q["points"] != get_question(qid).points
+    }
+    assert not lost
+
+
+def test_gradebook_files(reference_class):
+    _, out, book = reference_class
+    header = (out / "gradebook.csv").read_text().splitlines()[0].split(",")
+    assert header == ["student", "total", "max_total", *(q.id for q in QUESTIONS)]
+    assert book["questions"]["bandits.epsilon_greedy"] == {"max_points": 2.0}
+    assert book["grader"]["isolation"] in ("namespace", "uid", "process")
+    for student in ("reference", "stubs", "different"):
+        assert (out / student / "feedback.md").is_file()
+        html = (out / student / "feedback.html").read_text()
+        assert html.startswith("<!DOCTYPE html>") and "</html>" in html
+    assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
+    assert "bandits.epsilon_greedy" in (out / "summary.txt").read_text()
+    # the testbed plot (student's curve against the reference band) is embedded
+    assert "data:image/png;base64" in (out / "reference" / "feedback.html").read_text()
+    case = book["students"]["reference"]["questions"]["bandits.epsilon_greedy"]["cases"][0]
+    assert set(case) >= {"label", "public", "score", "passed", "message"}
+
+
+@pytest.mark.parametrize("topic", TOPICS)
+def test_each_mistake_loses_points_on_its_question_only(topic, tmp_path):
+    mistakes = [m for m in MISTAKES if m.topic == topic]
+    students = {"base": {topic: notebook(topic)}}
+    students |= {m.name: {topic: notebook(topic, m.sources, m.answers)} for m in mistakes}
+    write_class(tmp_path / "subs", students)
+    book = grade_cli(tmp_path / "subs", tmp_path / "out", "--jobs", "2", "--only", topic)
+    full = {q.id: q.points for q in questions_for(topic)}
+    assert points(book, "base") == full
+    for m in mistakes:
+        got = points(book, m.name)
+        assert got[m.qid] < full[m.qid], f"{m.name} earned full marks on {m.qid}"
+        others = {q: p for q, p in got.items() if q != m.qid and p != full[q]}
+        assert not others, f"{m.name} also lost points on {others}"
+        status = book["students"][m.name]["questions"][m.qid]["status"]
+        assert status in ("partial", "failed", "error")
+
+
+def test_mistake_library_covers_every_function_question():
+    covered = {m.qid for m in MISTAKES}
+    missing = [q.id for q in QUESTIONS if q.id not in covered and q.kind == "function"]
+    assert not missing
