@@ -25,7 +25,7 @@ from assignments.questions import Question, questions_for
 from grader import check
 from grader.extract import Extraction, extract
 from grader.intake import TopicNotebook
-from grader.sandbox import QuestionRun, Sandbox
+from grader.sandbox import Limits, QuestionRun, Sandbox
 from grader.specs import get_spec
 from grader.specs.base import Outcome
 
@@ -43,6 +43,15 @@ MSG_TIMEOUT = (
 MSG_CRASH = "error: {detail} during case {case}; {done} of {n} cases finished"
 MSG_SETUP = "error: {detail}, so no question of this notebook could run"
 MSG_ALL_RAISED = "error: every case raised an exception ({first})"
+MSG_MEMORY = (
+    "error: ran out of memory in every case (the limit is {limit}); look for a list or "
+    "array that grows without end"
+)
+MEMORY_LIMIT_TEXT = f"{Limits().memory_bytes / 2**30:g} GiB of address space"
+#: a failed gate (reproducibility with one seed) halves a question's score
+GATE_FACTOR = 0.5
+#: the hidden cases all pass but a public one fails: almost full marks, not full
+PUBLIC_FAILED_FACTOR = 0.9
 MSG_NOT_RUN = "not run ({why})"
 MSG_CALLS = " It calls {callee}, which lost points too: fix that one first."
 
@@ -61,6 +70,7 @@ class CaseGrade:
     parts: list[dict] = field(default_factory=list)
     plot: dict | None = None
     raised: bool = False
+    gate: bool = False
 
     @property
     def passed(self) -> bool:
@@ -122,6 +132,7 @@ def case_grade(case, verdict: check.Verdict, outcome: Outcome | None) -> CaseGra
         raised=bool(
             outcome is not None and not outcome.ok and outcome.error and "step" not in outcome.error
         ),
+        gate=case.gate,
     )
 
 
@@ -155,14 +166,35 @@ def judge_question(q: Question, run: QuestionRun, variant: int = 0) -> QuestionG
     return finish(q, grades, run)
 
 
+def question_score(grades: list[CaseGrade]) -> float:
+    """The fraction of a question's points earned by its case grades.
+
+    Points come from the hidden cases, weighted: the public cases are the ones the
+    self-checks already show, so returning their known answers earns nothing (they
+    count only for a question that has no hidden case).  A gate (reproducibility
+    with one seed) earns nothing itself; failing one halves the score.
+    """
+    graded = [g for g in grades if not g.gate]
+    hidden = [g for g in graded if not g.public] or graded
+    total_w = sum(g.weight for g in hidden)
+    score = sum(g.weight * g.score for g in hidden) / total_w if total_w else 0.0
+    if any(g.gate and not g.passed for g in grades):
+        score *= GATE_FACTOR
+    return score
+
+
 def finish(q: Question, grades: list[CaseGrade], run: QuestionRun | None) -> QuestionGrade:
-    total_w = sum(g.weight for g in grades)
-    score = sum(g.weight * g.score for g in grades) / total_w if total_w else 0.0
+    score = question_score(grades)
+    if score >= 1.0 - 1e-12 and not all(g.passed for g in grades):
+        score = PUBLIC_FAILED_FACTOR  # the hidden cases pass but a public one fails
     points = round(q.points * score, 4)
     n = len(grades)
     done = len(run.cases) if run is not None else n
     passed = sum(g.passed for g in grades)
-    if run is not None and run.ended in ("timeout", "setup_timeout"):
+    ran = grades[:done]
+    if ran and all(g.raised and "MemoryError" in (g.detail or g.message) for g in ran):
+        status, message = "error", MSG_MEMORY.format(limit=MEMORY_LIMIT_TEXT)
+    elif run is not None and run.ended in ("timeout", "setup_timeout"):
         status = "timeout"
         message = MSG_TIMEOUT.format(limit=q.time_limit, done=done, n=n)
         if run.ended == "setup_timeout":

@@ -522,14 +522,11 @@ class Sandbox:
                     outcome = "crash" if ready else "setup_crash"
                     break
                 buf += chunk
+                broken: FrameError | None = None
                 try:
                     frames = _split_frames(buf, lim.max_frame_bytes)
-                except ValueError as exc:
-                    outcome = "crash"
-                    detail = str(exc)
-                    if current is not None:
-                        current.detail = detail
-                    break
+                except FrameError as exc:
+                    frames, broken = exc.frames, exc
                 finished = False
                 for frame in frames:
                     kind = frame.get("t") if isinstance(frame, dict) else None
@@ -555,6 +552,11 @@ class Sandbox:
                             break
                         current = QuestionRun(remaining[0])
                         phase_start, deadline = now, now + time_limits[remaining[0]]
+                if broken is not None and not finished:
+                    outcome = "crash" if ready else "setup_crash"
+                    if current is not None:
+                        current.detail = str(broken)
+                    break
                 if finished:
                     break
         finally:
@@ -591,13 +593,33 @@ class Sandbox:
         return outcome
 
 
+MSG_BROKEN_STREAM = (
+    "the worker's result stream broke off ({n} bytes announced, at most {cap} allowed): "
+    "the code wrote into a file descriptor it did not open, or returned something enormous"
+)
+
+
+class FrameError(ValueError):
+    """The result stream broke off: a frame larger than allowed, or bytes that are no
+    frame (student code that wrote into the result pipe).  ``frames`` holds the
+    frames decoded before it, which still count."""
+
+    def __init__(self, message: str, frames: list[Any]):
+        super().__init__(message)
+        self.frames = frames
+
+
 def _split_frames(buf: bytearray, cap: int) -> list[Any]:
-    """Complete frames at the front of ``buf`` (removed from it), decoded with json.loads."""
-    frames = []
+    """Complete frames at the front of ``buf`` (removed from it), decoded with json.loads.
+
+    Raises :class:`FrameError`, carrying the frames decoded before it, at the first
+    header that announces more than ``cap`` bytes.
+    """
+    frames: list[Any] = []
     while len(buf) >= 4:
         (n,) = struct.unpack(">I", bytes(buf[:4]))
         if n > cap:
-            raise ValueError(f"the worker sent a result of {n} bytes (limit {cap})")
+            raise FrameError(MSG_BROKEN_STREAM.format(n=n, cap=cap), frames)
         if len(buf) < 4 + n:
             break
         data = bytes(buf[4 : 4 + n])

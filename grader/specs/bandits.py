@@ -147,6 +147,7 @@ def _epsilon_greedy(variant: int) -> list[Case]:
             repeat(200, Q, 0.5, RngArg(seed), times=2),
             _reproducible_judge,
             public=True,
+            gate=True,
             expect=lambda ref: None,
         )
     )
@@ -365,6 +366,7 @@ def _run_testbed(variant: int) -> list[Case]:
             "the same seed twice (runs = 20, steps = 50)",
             call(0.1, runs=20, steps=50, k=10, seed=hidden_seed(qid, variant, 9), times=2),
             _same_twice,
+            gate=True,
             public=True,
             expect=lambda ref: None,
         )

@@ -153,6 +153,9 @@ class Case:
     public: bool = False
     weight: float = 1.0
     expect: Callable[[Callable], Any] | None = None  #: reference fn -> expectation
+    #: a requirement of the whole question (reproducibility with one seed): passing
+    #: it earns nothing by itself, failing it halves the question's points
+    gate: bool = False
     hidden_label: str = ""  #: what kind of input a hidden case is, without values
 
 
@@ -172,7 +175,11 @@ def unchanged_judge(
     arg_names: list[str],
     must_not_mutate: tuple[int, ...],
 ) -> Judge:
-    """Like :func:`value_judge`, and half the case is lost if a protected input changed."""
+    """Like :func:`value_judge`, and the case fails if a protected input changed.
+
+    The contract promises callers that these functions leave their arguments
+    alone; right values computed by overwriting the caller's data break it.
+    """
 
     def judge(outcome: Outcome, expected: Any) -> check.Verdict:
         if not outcome.ok:
@@ -188,7 +195,7 @@ def unchanged_judge(
                 hint=f"copy it first, e.g. {name} = dict({name})",
             )
             v.label, m.label = "result", "inputs"
-            return check.combine([(1.0, v), (1.0, m)])
+            return check.combine([(0.0, v), (1.0, m)])
         return v
 
     return judge

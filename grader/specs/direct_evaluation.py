@@ -95,9 +95,9 @@ def _mc_cases(qid: str, variant: int, name: str) -> list[Case]:
     cases.append(
         Case(
             "hidden",
-            call(cross, check_unchanged=True),
+            call(cross[:0:-1], check_unchanged=True),
             judge,
-            hidden_label="the A-E episodes with the default arguments",
+            hidden_label="three of the A-E episodes, in another order, default arguments",
         )
     )
     for style, first, gamma in (("str", False, 0.95), ("tuple", True, 0.9), ("int", False, 1.0)):

@@ -328,6 +328,7 @@ def _q_learning_exploration(variant: int) -> list[Case]:
                 times=2,
             ),
             _same_twice,
+            gate=True,
             public=True,
             expect=lambda ref: None,
         )

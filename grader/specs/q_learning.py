@@ -322,6 +322,7 @@ def learning_cases(qid: str, variant: int, rule: str) -> list[Case]:
                 times=2,
             ),
             _same_twice,
+            gate=True,
             public=True,
             expect=lambda ref: None,
         )

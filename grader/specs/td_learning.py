@@ -266,6 +266,7 @@ def _td0_online(variant: int) -> list[Case]:
                 plain, policy, 20, alpha=0.1, gamma=0.9, seed=hidden_seed(qid, variant, 9), times=2
             ),
             _same_twice,
+            gate=True,
             public=True,
             expect=lambda ref: None,
         )

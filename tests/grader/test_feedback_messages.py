@@ -79,7 +79,7 @@ def test_dict_message_and_mutation(sandbox):
     m = BY_NAME["mutates_v0"]
     q = graded(sandbox, "td_learning", m.sources, only=[m.qid])[m.qid]
     case = next(c for c in q.cases if "V0 = TD_EXAMPLE_V0" in c.label)
-    assert case.score == 0.5
+    assert case.score == 0.0  # right values, but the contract forbids changing V0
     mutated = next(p for p in case.parts if p["message"].startswith("changed"))
     assert mutated["message"] == check.MSG_MUTATED.format(arg="V0")
 
