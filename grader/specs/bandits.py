@@ -319,22 +319,6 @@ def _band_judge(params: dict):
     return judge
 
 
-def _same_twice(outcome: Outcome, expected) -> check.Verdict:
-    if not outcome.ok:
-        return check.raised(outcome.error or {})
-    runs = outcome.value
-    if not (isinstance(runs, list) and len(runs) == 2):
-        return check.fail("malformed result", "malformed result")
-    a, b = (check.as_float_array(list(r) if isinstance(r, tuple) else r) for r in runs)
-    if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
-        return check.fail(
-            stats.MSG_NOT_REPRODUCIBLE.format(i="?").replace(" (first difference at draw ?)", ""),
-            "not reproducible",
-            hint="make every random number from make_rng(seed) (or the generator built from it)",
-        )
-    return check.ok(message="reproducible with the same seed")
-
-
 def _run_testbed(variant: int) -> list[Case]:
     qid = "bandits.run_testbed"
     setups = [
@@ -365,7 +349,13 @@ def _run_testbed(variant: int) -> list[Case]:
         Case(
             "the same seed twice (runs = 20, steps = 50)",
             call(0.1, runs=20, steps=50, k=10, seed=hidden_seed(qid, variant, 9), times=2),
-            _same_twice,
+            stats.same_twice_judge(
+                "curves",
+                "take every random number from the rng (or seed) you were given, "
+                "not from np.random or random",
+                hint="make every random number from make_rng(seed) "
+                "(or the generator built from it)",
+            ),
             gate=True,
             public=True,
             expect=lambda ref: None,

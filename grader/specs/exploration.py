@@ -20,7 +20,7 @@ import numpy as np
 
 from grader import check
 from grader.codec import EnvArg
-from grader.specs import traces
+from grader.specs import stats, traces
 from grader.specs.base import Case, Outcome, Spec, call, hidden_rng, hidden_seed
 from grader.specs.base import value_judge as vj
 
@@ -277,24 +277,6 @@ def exploration_setups():
     ]
 
 
-def _same_twice(outcome: Outcome, expected) -> check.Verdict:
-    if not outcome.ok:
-        return check.raised(outcome.error or {})
-    runs = outcome.value
-    a, b = (
-        (check.as_float_array(r) for r in runs)
-        if isinstance(runs, list) and len(runs) == 2
-        else (None, None)
-    )
-    if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
-        return check.fail(
-            "two runs with the same seed gave different Q: reset the "
-            "environment with the seed before the first episode",
-            "not reproducible",
-        )
-    return check.ok(message="reproducible with the same seed")
-
-
 def _q_learning_exploration(variant: int) -> list[Case]:
     qid = "exploration.q_learning_exploration"
     cases = []
@@ -327,7 +309,9 @@ def _q_learning_exploration(variant: int) -> list[Case]:
                 seed=hidden_seed(qid, variant, 9),
                 times=2,
             ),
-            _same_twice,
+            stats.same_twice_judge(
+                "Q", "reset the environment with the seed before the first episode"
+            ),
             gate=True,
             public=True,
             expect=lambda ref: None,

@@ -22,7 +22,7 @@ import numpy as np
 
 from grader import check
 from grader.codec import EnvArg
-from grader.specs import traces
+from grader.specs import stats, traces
 from grader.specs.base import Case, Outcome, Spec, call, hidden_rng, hidden_seed, sequence
 from grader.specs.base import value_judge as vj
 from grader.specs.model_based import random_dynamics
@@ -255,24 +255,6 @@ def learning_judge(
     return judge
 
 
-def _same_twice(outcome: Outcome, expected) -> check.Verdict:
-    if not outcome.ok:
-        return check.raised(outcome.error or {})
-    runs = outcome.value
-    a, b = (
-        (check.as_float_array(r) for r in runs)
-        if isinstance(runs, list) and len(runs) == 2
-        else (None, None)
-    )
-    if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
-        return check.fail(
-            "two runs with the same seed gave different Q: seed the first "
-            "env.reset and your rng with the seed you were given",
-            "not reproducible",
-        )
-    return check.ok(message="reproducible with the same seed")
-
-
 def learning_setups(rule: str):
     """(env, n_episodes, alpha, gamma, epsilon, value check, public) per case."""
     big = {"max_episode_steps": 10_000}
@@ -321,7 +303,9 @@ def learning_cases(qid: str, variant: int, rule: str) -> list[Case]:
                 seed=hidden_seed(qid, variant, 9),
                 times=2,
             ),
-            _same_twice,
+            stats.same_twice_judge(
+                "Q", "seed the first env.reset and your rng with the seed you were given"
+            ),
             gate=True,
             public=True,
             expect=lambda ref: None,

@@ -85,6 +85,27 @@ def same_draws(a: Sequence, b: Sequence) -> check.Verdict:
     return check.ok(message="reproducible with the same seed")
 
 
+MSG_NOT_SAME_TWICE = "two runs with the same seed gave different {what}: {advice}"
+
+
+def same_twice_judge(what: str, advice: str, hint: str = ""):
+    """A judge of a ``times=2`` plan: both returned tables (or curves) must be equal."""
+
+    def judge(outcome, expected) -> check.Verdict:
+        if not outcome.ok:
+            return check.raised(outcome.error or {})
+        runs = outcome.value
+        if not (isinstance(runs, list) and len(runs) == 2):
+            return check.fail("malformed result", "malformed result")
+        a, b = (check.as_float_array(list(r) if isinstance(r, tuple) else r) for r in runs)
+        if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
+            text = MSG_NOT_SAME_TWICE.format(what=what, advice=advice)
+            return check.fail(text, "not reproducible", hint=hint)
+        return check.ok(message="reproducible with the same seed")
+
+    return judge
+
+
 def poisson_binomial_z(successes: int, probs: np.ndarray) -> float:
     """z-score of a count of independent successes with per-trial probabilities ``probs``."""
     mean = float(np.sum(probs))

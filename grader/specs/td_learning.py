@@ -21,7 +21,7 @@ import numpy as np
 import assignments
 from grader import check
 from grader.codec import EnvArg
-from grader.specs import traces
+from grader.specs import stats, traces
 from grader.specs.base import (
     Case,
     Outcome,
@@ -219,24 +219,6 @@ def online_setups():
     ]
 
 
-def _same_twice(outcome: Outcome, expected) -> check.Verdict:
-    if not outcome.ok:
-        return check.raised(outcome.error or {})
-    runs = outcome.value
-    a, b = (
-        (check.as_float_array(r) for r in runs)
-        if isinstance(runs, list) and len(runs) == 2
-        else (None, None)
-    )
-    if a is None or b is None or a.shape != b.shape or not np.array_equal(a, b):
-        return check.fail(
-            "two runs with the same seed gave different V: reset the "
-            "environment with the seed before the first episode",
-            "not reproducible",
-        )
-    return check.ok(message="reproducible with the same seed")
-
-
 def _td0_online(variant: int) -> list[Case]:
     qid = "td_learning.td0_online"
     cases = []
@@ -265,7 +247,9 @@ def _td0_online(variant: int) -> list[Case]:
             call(
                 plain, policy, 20, alpha=0.1, gamma=0.9, seed=hidden_seed(qid, variant, 9), times=2
             ),
-            _same_twice,
+            stats.same_twice_judge(
+                "V", "reset the environment with the seed before the first episode"
+            ),
             gate=True,
             public=True,
             expect=lambda ref: None,
