@@ -53,7 +53,7 @@ GATE_FACTOR = 0.5
 #: the hidden cases all pass but a public one fails: almost full marks, not full
 PUBLIC_FAILED_FACTOR = 0.9
 MSG_NOT_RUN = "not run ({why})"
-MSG_CALLS = " It calls {callee}, which lost points too: fix that one first."
+MSG_CALLS = "; it calls {callee}, which lost points too: fix that one first"
 
 
 @dataclass
