@@ -26,7 +26,17 @@ import numpy as np
 from grader import check
 from grader.codec import RngArg
 from grader.specs import stats
-from grader.specs.base import Case, Outcome, Spec, call, hidden_rng, hidden_seed, repeat, sequence
+from grader.specs.base import (
+    Case,
+    Outcome,
+    Spec,
+    call,
+    gate_case,
+    hidden_rng,
+    hidden_seed,
+    repeat,
+    sequence,
+)
 from grader.specs.base import value_judge as vj
 
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
@@ -142,13 +152,10 @@ def _epsilon_greedy(variant: int) -> list[Case]:
     seed = hidden_seed(qid, variant, 99)
     Q = np.array([0.0, 0.0, 1.0, 1.0])
     cases.append(
-        Case(
+        gate_case(
             "the same seed twice: Q = [0, 0, 1, 1], epsilon = 0.5, 200 draws each",
             repeat(200, Q, 0.5, RngArg(seed), times=2),
             _reproducible_judge,
-            public=True,
-            gate=True,
-            expect=lambda ref: None,
         )
     )
     return cases
@@ -346,7 +353,7 @@ def _run_testbed(variant: int) -> list[Case]:
             )
         )
     cases.append(
-        Case(
+        gate_case(
             "the same seed twice (runs = 20, steps = 50)",
             call(0.1, runs=20, steps=50, k=10, seed=hidden_seed(qid, variant, 9), times=2),
             stats.same_twice_judge(
@@ -356,9 +363,6 @@ def _run_testbed(variant: int) -> list[Case]:
                 hint="make every random number from make_rng(seed) "
                 "(or the generator built from it)",
             ),
-            gate=True,
-            public=True,
-            expect=lambda ref: None,
         )
     )
     return cases

@@ -159,6 +159,12 @@ class Case:
     hidden_label: str = ""  #: what kind of input a hidden case is, without values
 
 
+def gate_case(label: str, plan: dict, judge: Judge) -> Case:
+    """A reproducibility requirement ("the same seed twice"): public, expecting nothing
+    from the reference, and a gate of its question (see :attr:`Case.gate`)."""
+    return Case(label, plan, judge, public=True, gate=True, expect=lambda ref: None)
+
+
 def value_judge(compare: Callable[[Any, Any], check.Verdict]) -> Judge:
     """Judge the returned value with ``compare(got, expected)`` (errors fail the case)."""
 

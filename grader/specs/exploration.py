@@ -21,7 +21,7 @@ import numpy as np
 from grader import check
 from grader.codec import EnvArg
 from grader.specs import stats, traces
-from grader.specs.base import Case, Outcome, Spec, call, hidden_rng, hidden_seed
+from grader.specs.base import Case, Outcome, Spec, call, gate_case, hidden_rng, hidden_seed
 from grader.specs.base import value_judge as vj
 
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
@@ -298,7 +298,7 @@ def _q_learning_exploration(variant: int) -> list[Case]:
             )
         )
     cases.append(
-        Case(
+        gate_case(
             "the same seed twice (GridWorld4x3, 20 episodes)",
             call(
                 EnvArg.of("rlcourse/GridWorld4x3-v0"),
@@ -312,9 +312,6 @@ def _q_learning_exploration(variant: int) -> list[Case]:
             stats.same_twice_judge(
                 "Q", "reset the environment with the seed before the first episode"
             ),
-            gate=True,
-            public=True,
-            expect=lambda ref: None,
         )
     )
     return cases

@@ -23,7 +23,16 @@ import numpy as np
 from grader import check
 from grader.codec import EnvArg
 from grader.specs import stats, traces
-from grader.specs.base import Case, Outcome, Spec, call, hidden_rng, hidden_seed, sequence
+from grader.specs.base import (
+    Case,
+    Outcome,
+    Spec,
+    call,
+    gate_case,
+    hidden_rng,
+    hidden_seed,
+    sequence,
+)
 from grader.specs.base import value_judge as vj
 from grader.specs.model_based import random_dynamics
 
@@ -292,7 +301,7 @@ def learning_cases(qid: str, variant: int, rule: str) -> list[Case]:
         )
     plain = EnvArg.of("rlcourse/Cross-v0")
     cases.append(
-        Case(
+        gate_case(
             "the same seed twice (Cross, 20 episodes)",
             call(
                 plain,
@@ -306,9 +315,6 @@ def learning_cases(qid: str, variant: int, rule: str) -> list[Case]:
             stats.same_twice_judge(
                 "Q", "seed the first env.reset and your rng with the seed you were given"
             ),
-            gate=True,
-            public=True,
-            expect=lambda ref: None,
         )
     )
     return cases

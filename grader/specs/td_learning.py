@@ -27,6 +27,7 @@ from grader.specs.base import (
     Outcome,
     Spec,
     call,
+    gate_case,
     hidden_rng,
     hidden_seed,
     sequence,
@@ -242,7 +243,7 @@ def _td0_online(variant: int) -> list[Case]:
     env, policy, *_ = online_setups()[0]
     plain = EnvArg.of(env.env_id)
     cases.append(
-        Case(
+        gate_case(
             "the same seed twice (Cross, 20 episodes)",
             call(
                 plain, policy, 20, alpha=0.1, gamma=0.9, seed=hidden_seed(qid, variant, 9), times=2
@@ -250,9 +251,6 @@ def _td0_online(variant: int) -> list[Case]:
             stats.same_twice_judge(
                 "V", "reset the environment with the seed before the first episode"
             ),
-            gate=True,
-            public=True,
-            expect=lambda ref: None,
         )
     )
     return cases
