@@ -201,16 +201,9 @@ def build_all(out_dir: Path = NOTEBOOK_DIR, check: bool = False) -> int:
 
 
 def filled_with_reference(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
-    """``nb`` with every answer cell filled from the reference: the topic's functions
-    (:func:`grader.fill.fill_with_reference`), the borrowed ones named in
-    ``metadata.rlcourse.borrowed`` and the numeric answers (:mod:`grader.answers`)."""
-    from grader.answers import reference_answers
-    from grader.fill import fill_notebook, fill_with_reference, reference_sources
+    """``nb`` with every answer cell filled from the reference: the topic's functions,
+    the borrowed ones named in ``metadata.rlcourse.borrowed`` and the numeric answers
+    (:func:`grader.samples.filled`)."""
+    from grader.samples import filled
 
-    topic = nb.metadata["rlcourse"]["topic"]
-    answers = {qid.split(".", 1)[1]: value for qid, value in reference_answers(topic).items()}
-    filled = fill_with_reference(nb, topic, answers=answers)
-    for name, qid in nb.metadata["rlcourse"].get("borrowed", {}).items():
-        sources, _ = reference_sources(qid.split(".", 1)[0])
-        filled = fill_notebook(filled, {name: sources[name]})
-    return filled
+    return filled(nb.metadata["rlcourse"]["topic"], base=nb)

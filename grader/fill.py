@@ -26,7 +26,7 @@ def is_answer_cell(cell) -> bool:
     )
 
 
-def _defined_functions(source: str) -> dict[str, tuple[int, int]]:
+def defined_functions(source: str) -> dict[str, tuple[int, int]]:
     """Top-level function name -> (first line, last line), 1-based, decorators included."""
     tree = ast.parse(source)
     spans = {}
@@ -40,7 +40,7 @@ def _defined_functions(source: str) -> dict[str, tuple[int, int]]:
 def replace_functions(source: str, new_sources: Mapping[str, str]) -> str:
     """``source`` with every top-level function named in ``new_sources`` replaced."""
     lines = source.splitlines()
-    spans = sorted(_defined_functions(source).items(), key=lambda item: -item[1][0])
+    spans = sorted(defined_functions(source).items(), key=lambda item: -item[1][0])
     for name, (first, last) in spans:
         if name in new_sources:
             lines[first - 1 : last] = new_sources[name].rstrip("\n").splitlines()
