@@ -52,8 +52,15 @@ def test_gradebook_files(reference_class):
         assert html.startswith("<!DOCTYPE html>") and "</html>" in html
     assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
     assert "bandits.epsilon_greedy" in (out / "summary.txt").read_text()
-    # the testbed plot (student's curve against the reference band) is embedded
-    assert "data:image/png;base64" in (out / "reference" / "feedback.html").read_text()
+    # one figure for run_testbed (every plotted case's curves over its reference
+    # band), linked from the markdown once and embedded in the html once
+    assert sorted(p.name for p in (out / "reference" / "plots").iterdir()) == [
+        "bandits.run_testbed.png"
+    ]
+    md = (out / "reference" / "feedback.md").read_text()
+    assert md.count("](plots/bandits.run_testbed.png)") == 1
+    assert (out / "reference" / "feedback.html").read_text().count("data:image/png;base64") == 1
+    assert not (out / "stubs" / "plots").exists()  # nothing to plot: no figure
     case = book["students"]["reference"]["questions"]["bandits.epsilon_greedy"]["cases"][0]
     assert set(case) >= {"label", "public", "score", "passed", "message"}
 

@@ -58,7 +58,6 @@ class CaseView:
     got: str
     parts: list[Part]
     hint: str
-    plot: str | None = None  #: the key of the case's plot, when it has one
 
 
 @dataclass
@@ -73,6 +72,7 @@ class QuestionView:
     time_limit: str | None  #: function questions only
     cases: list[CaseView]
     output: str  #: the student's printed output, when the question did not pass
+    plot: str | None = None  #: the key of the question's figure, when it has one
 
 
 @dataclass
@@ -84,7 +84,7 @@ class Feedback:
     notes: list[str] = field(default_factory=list)
 
 
-def case_view(c: CaseGrade, plot: str | None = None) -> CaseView:
+def case_view(c: CaseGrade) -> CaseView:
     mark = "PASS" if c.passed else ("PART" if c.score > 0 else "FAIL")
     css = "passed" if c.passed else ("partial" if c.score > 0 else "failed")
     failed = not c.passed
@@ -100,12 +100,11 @@ def case_view(c: CaseGrade, plot: str | None = None) -> CaseView:
         if len(c.parts) > 1 and failed
         else [],
         hint=c.hint if failed else "",
-        plot=plot,
     )
 
 
-def feedback(g: StudentGrade, plots: set[tuple[str, int]] = frozenset()) -> Feedback:
-    """The feedback of one student; ``plots`` names the cases that have a plot."""
+def feedback(g: StudentGrade, plots: set[str] = frozenset()) -> Feedback:
+    """The feedback of one student; ``plots`` names the questions that have a figure."""
     unreadable: list[str] = []
     for q in g.questions.values():
         if q.status == "not_gradable" and q.message not in unreadable:
@@ -123,11 +122,9 @@ def feedback(g: StudentGrade, plots: set[tuple[str, int]] = frozenset()) -> Feed
                 summary=question.summary,
                 message=MSG_SEE_NOTES if q.message in unreadable else q.message,
                 time_limit=f"{question.time_limit:g}" if question.kind == "function" else None,
-                cases=[
-                    case_view(c, f"{qid}:{i}" if (qid, i) in plots else None)
-                    for i, c in enumerate(q.cases)
-                ],
+                cases=[case_view(c) for c in q.cases],
                 output=q.output[:OUTPUT_CHARS] if q.output and q.status != "passed" else "",
+                plot=qid if qid in plots else None,
             )
         )
     return Feedback(g.student, num(g.total), num(g.max_total), questions, [*unreadable, *g.notes])

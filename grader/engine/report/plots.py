@@ -1,4 +1,4 @@
-"""The report's figures: a student's testbed curves against the reference band, and
+"""The report's figures: a student's testbed curves against the reference bands, and
 the class's score distribution with the full-marks rate per question.
 
 PNG bytes from matplotlib's Agg canvas (no display, no global pyplot state), with
@@ -23,39 +23,50 @@ def _figure(width: float, height: float):
     return fig
 
 
-def _png(fig) -> bytes:
+def _png(fig, *, tight: bool = True) -> bytes:
+    """The figure as PNG bytes; ``tight=False`` when the figure's margins are set
+    (a tight bounding box draws the whole figure twice)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
+    extra = {"bbox_inches": "tight"} if tight else {}
+    fig.savefig(buf, format="png", metadata={"Software": None}, **extra)
     return buf.getvalue()
 
 
-def plot_case(plot: dict[str, Any]) -> bytes | None:
-    """A student's curve against the reference band (only the testbed for now)."""
-    if plot.get("kind") != "testbed":
+def plot_question(plots: list[dict[str, Any]]) -> bytes | None:
+    """A question's figure: every testbed case's curves over its reference band,
+    one colour per epsilon (the book's Figure 2.2: average reward and % optimal
+    action against the step); None when no case has a testbed plot."""
+    runs = [p for p in plots if p.get("kind") == "testbed"]
+    if not runs:
         return None
     import numpy as np
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
-    got = [np.asarray(c, dtype=float) for c in plot["got"]]
-    mean = np.asarray(plot["mean"], dtype=float)
-    sd = np.asarray(plot["sd"], dtype=float)
-    fig = _figure(9, 3.2)
+    fig = _figure(11, 3.4)
+    fig.subplots_adjust(left=0.06, right=0.77, bottom=0.15, top=0.9, wspace=0.22)
     titles = ("average reward", "% optimal action")
-    for i, ax in enumerate(fig.subplots(1, 2)):
-        steps = np.arange(1, got[i].size + 1)
-        scale = 100 if i else 1
-        ax.fill_between(
-            steps,
-            scale * (mean[i] - 2 * sd[i]),
-            scale * (mean[i] + 2 * sd[i]),
-            color="0.8",
-            label="reference (mean ± 2 sd)",
-        )
-        ax.plot(steps, scale * mean[i], color="0.4", lw=1)
-        ax.plot(steps, scale * got[i], color="C3", lw=1, label="your run_testbed")
+    axes = fig.subplots(1, 2)
+    for k, plot in enumerate(runs):
+        colour = f"C{k}"
+        for i, ax in enumerate(axes):
+            scale = 100 if i else 1
+            got = scale * np.asarray(plot["got"][i], dtype=float)
+            mean = scale * np.asarray(plot["mean"][i], dtype=float)
+            sd = scale * np.asarray(plot["sd"][i], dtype=float)
+            steps = np.arange(1, got.size + 1)
+            ax.fill_between(steps, mean - 2 * sd, mean + 2 * sd, color=colour, alpha=0.18, lw=0)
+            ax.plot(steps, mean, color=colour, lw=0.8, ls="--")
+            label = f"epsilon = {plot['epsilon']}: {plot.get('runs', '?')} runs, {got.size} steps"
+            ax.plot(steps, got, color=colour, lw=1.1, label=label)
+    for i, ax in enumerate(axes):
         ax.set_xlabel("step")
-        ax.set_title(f"{titles[i]}, epsilon = {plot['epsilon']}")
-    fig.axes[0].legend(loc="lower right", fontsize=8)
-    return _png(fig)
+        ax.set_title(titles[i])
+    handles, labels = axes[0].get_legend_handles_labels()
+    handles += [Line2D([], [], color="0.3", lw=0.8, ls="--"), Patch(color="0.3", alpha=0.18)]
+    labels += ["reference mean", "reference mean ± 2 sd"]
+    fig.legend(handles, labels, loc="center right", fontsize=8, title="your run_testbed")
+    return _png(fig, tight=False)
 
 
 def summary_png(book: Gradebook) -> bytes:

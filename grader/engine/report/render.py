@@ -44,7 +44,7 @@ def _css() -> Markup:
 
 
 def feedback_markdown(fb: Feedback, plots: dict[str, str]) -> str:
-    """``feedback.md``; ``plots`` maps a case's plot key to the image's relative path."""
+    """``feedback.md``; ``plots`` maps a question's figure key to the image's relative path."""
     return (
         _env(False).get_template("feedback.md.j2").render(fb=fb, plots=plots, printed=MSG_PRINTED)
     )

@@ -38,6 +38,7 @@ length-prefixed JSON frames on a dedicated pipe, decoded with ``json.loads``.
 
 from __future__ import annotations
 
+import compileall
 import contextlib
 import json
 import os
@@ -140,6 +141,9 @@ class Sandbox:
             self.lib / "assignments",
             ignore=shutil.ignore_patterns("__pycache__", "*.pyc"),
         )
+        # bytecode compiled here, once: the worker runs with -B from a read-only lib,
+        # so it would otherwise compile every module of both packages at every start
+        compileall.compile_dir(self.lib, quiet=2, force=True)
         for root, dirs, files in os.walk(self.run_dir):
             for d in dirs:
                 os.chmod(os.path.join(root, d), 0o755)
