@@ -16,7 +16,7 @@ import shutil
 from assignments.questions import get_question
 from grader.engine.intake import Submission
 from grader.engine.judge.score import empty
-from grader.engine.results import GRADER_ERROR, MSG_GRADER_ERROR, StudentGrade
+from grader.engine.results import GRADER_ERROR, MSG_GRADER_ERROR, QuestionGrade, StudentGrade
 from grader.engine.sandbox import LEVELS, NAMESPACE, PROCESS, UID, Sandbox, WorkerStartError
 from grader.engine.sandbox.interpreter import blocked_for_others, worker_python
 from grader.errors import CanaryError, IsolationFallbackError, ReadableSubmissionsError
@@ -146,10 +146,16 @@ def refuse_readable_submissions(sandbox: Sandbox, submissions: str | os.PathLike
         raise ReadableSubmissionsError(MSG_READABLE_SUBMISSIONS.format(path=path))
 
 
-def grader_error_grade(sub: Submission, qids: list[str], key: str, why: str) -> StudentGrade:
-    """A student the grader failed on: every question ``grader_error``, nothing charged."""
-    questions = {
+def grader_error_questions(qids: list[str], why: str) -> dict[str, QuestionGrade]:
+    """``qids`` as ``grader_error`` with ``why``: zero points, nothing charged."""
+    return {
         qid: empty(get_question(qid), GRADER_ERROR, MSG_GRADER_ERROR.format(detail=why))
         for qid in qids
     }
-    return StudentGrade(sub.student, key, questions, {}, [f"grader error: {why}"])
+
+
+def grader_error_grade(sub: Submission, qids: list[str], key: str, why: str) -> StudentGrade:
+    """A student the grader failed on: every question ``grader_error``, nothing charged."""
+    return StudentGrade(
+        sub.student, key, grader_error_questions(qids, why), {}, [f"grader error: {why}"]
+    )

@@ -197,11 +197,8 @@ class _Run:
             grading_process.init_config(config, self.probe)
             try:
                 for s in self.todo:
-                    g = StudentGrade.from_dict(
-                        grading_process.grade_and_write(s, qids, keys[s.student], str(out))
-                    )
-                    self.done[s.student] = g
-                    bar.step(g)
+                    got = grading_process.grade_and_write(s, qids, keys[s.student], str(out))
+                    self._record(StudentGrade.from_dict(got), bar)
             finally:
                 grading_process.close_sandbox()
                 self.probe.close()

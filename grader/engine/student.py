@@ -15,12 +15,10 @@ import time
 
 from assignments.questions import TOPICS, questions_for
 from grader.engine import guard
+from grader.engine.canary import grader_error_questions
 from grader.engine.intake import Submission, match_topics
-from grader.engine.judge.score import empty
 from grader.engine.notebook import grade_notebook
 from grader.engine.results import (
-    GRADER_ERROR,
-    MSG_GRADER_ERROR,
     NotebookGrade,
     QuestionGrade,
     StudentGrade,
@@ -73,9 +71,5 @@ def _failed_notebook(sub: Submission, tnb, qids: list[str], exc: Exception, out)
     why = guard.describe(exc, what)
     if out is not None:
         guard.log_failure(out, sub.student, sub.source, what, exc)
-    grades = {
-        q.id: empty(q, GRADER_ERROR, MSG_GRADER_ERROR.format(detail=why))
-        for q in questions_for(tnb.topic)
-        if q.id in qids
-    }
+    grades = grader_error_questions([q.id for q in questions_for(tnb.topic) if q.id in qids], why)
     return NotebookGrade(tnb.topic, tnb.file, grades, [f"grader error: {why}"])
