@@ -32,6 +32,7 @@ def add_parser(sub) -> None:
 def main(args, parser) -> int:
     from grader.engine.report import write_atomic
     from grader.engine.report.export import canvas_csv, load_gradebook, moodle_csv, read_roster
+    from grader.engine.report.text import plain
 
     book = load_gradebook(args.out)
     roster = read_roster(args.roster, args.to) if args.roster else None
@@ -42,6 +43,6 @@ def main(args, parser) -> int:
     target = Path(args.file or Path(args.out) / f"{args.to}-import.csv")
     write_atomic(target, result.text)
     for w in result.warnings:
-        print(f"warning: {w}", file=sys.stderr)
+        print(f"warning: {plain(w)}", file=sys.stderr)
     print(f"wrote {target}")
     return 1 if any("has no" in w for w in result.warnings) else 0

@@ -105,6 +105,7 @@ def main(args, parser) -> int:
     from grader.engine.pipeline import grade_class
     from grader.engine.progress import NORMAL, QUIET, VERBOSE
     from grader.engine.report import print_gradebook
+    from grader.engine.report.text import plain
 
     existing_folder(args.submissions, "the submissions folder")
     output_folder(args.out, "the output folder --out")
@@ -121,7 +122,7 @@ def main(args, parser) -> int:
         late_policy=(args.deadline, args.late_penalty, args.late_unit) if args.deadline else None,
     )
     for problem in book.problems:
-        print(f"problem: {problem}", file=sys.stderr)
+        print(f"problem: {plain(problem)}", file=sys.stderr)
     status = 1 if book.problems else 0
     if book.grader_errors:
         names = ", ".join(book.grader_errors)

@@ -73,7 +73,7 @@ def parse_cell(source: str, cell: int, notes: list[str]) -> list[tuple[ast.stmt,
     """``(node, source lines, line offset)`` of the cell's parseable top-level statements."""
     try:
         return [(n, source.split("\n"), 0) for n in ast.parse(source).body]
-    except (SyntaxError, ValueError) as exc:  # ValueError: null bytes in the source
+    except (SyntaxError, ValueError) as exc:  # ValueError: null bytes, lone surrogates
         first_error = exc
     except (RecursionError, MemoryError):
         notes.append(
@@ -95,7 +95,10 @@ def parse_cell(source: str, cell: int, notes: list[str]) -> list[tuple[ast.stmt,
     kept = "its other blocks were kept" if out else "nothing in this cell could be used"
     notes.append(
         NOTE_SYNTAX.format(
-            cell=cell, line=first_error.lineno or "?", error=first_error.msg, kept=kept
+            cell=cell,
+            line=getattr(first_error, "lineno", None) or "?",
+            error=getattr(first_error, "msg", None) or type(first_error).__name__,
+            kept=kept,
         )
     )
     return out

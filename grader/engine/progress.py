@@ -20,6 +20,7 @@ import sys
 from typing import TextIO
 
 from grader.engine.report.model import num
+from grader.engine.report.text import plain
 from grader.engine.results import StudentGrade
 
 QUIET, NORMAL, VERBOSE = 0, 1, 2
@@ -76,6 +77,6 @@ class Progress:
             return
         lines = [self.line(grade, cached)]
         if self.verbosity == VERBOSE:
-            lines += [f"    {n}" for n in grade.notes]
+            lines += [f"    {plain(n)}" for n in grade.notes]
         self.stream.write("\n".join(lines) + "\n")
         self.stream.flush()

@@ -33,6 +33,12 @@ RESERVED_IDS = frozenset(
 NOTE_RESERVED = (
     "{source} would be named {name}, which is a file the grader writes itself; it is graded as {id}"
 )
+#: what no id starts with: a hidden file, a command-line option, a spreadsheet formula
+UNSAFE_START = (".", "-", "+", "@")
+NOTE_UNSAFE_START = (
+    "{source} would be named {name}, which a shell or a spreadsheet would misread "
+    "(an option, a formula); it is graded as {id}"
+)
 NOTE_COLLISION = (
     "{source} and {other} both give the id {base}; they are kept apart as {ids} "
     "(check that these are different people)"
@@ -45,9 +51,13 @@ def base_id(sub: Submission) -> str:
     name = safe_student_id(sub.display_name or sub.student)
     if sub.lms_id and not name.endswith("_" + sub.lms_id):
         name = safe_student_id(f"{name}_{sub.lms_id}")
-    if name.casefold() in RESERVED_IDS or name.startswith((".", "-")):
-        safe = "student_" + name.lstrip(".-")
+    if name.casefold() in RESERVED_IDS:
+        safe = "student_" + name.lstrip(".")
         sub.notes.append(NOTE_RESERVED.format(source=sub.source, name=name, id=safe))
+        name = safe
+    elif name.startswith(UNSAFE_START):
+        safe = "student_" + name.lstrip("".join(UNSAFE_START))
+        sub.notes.append(NOTE_UNSAFE_START.format(source=sub.source, name=name, id=safe))
         name = safe
     return name
 

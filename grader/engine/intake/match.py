@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,14 @@ MSG_NOT_JSON = (
 MSG_NOT_NOTEBOOK = (
     "{file} is JSON but not a Jupyter notebook ({detail}); submit the .ipynb "
     "file that Jupyter saves (File > Download)"
+)
+MSG_ZIP_AS_NOTEBOOK = (
+    "{file} is a zip archive with a notebook's name, not a notebook; submit the .ipynb "
+    "file itself (or the zip under a name ending in .zip)"
+)
+NOTE_TOO_MANY_CELLS = (
+    "the notebook has {count} cells, more than the {limit} one may have; cells from "
+    "{first} on were not read"
 )
 NOTE_DUPLICATE = (
     "also found {other} for {topic}; graded {chosen} (the latest attempt: by attempt number, "
@@ -60,8 +69,11 @@ def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, 
     """``(notebook, None)`` or ``(None, message)``; the message says what to do."""
     if not data.strip():
         return None, MSG_EMPTY.format(file=file)
-    try:
-        text = data.decode("utf-8-sig")
+    if data.startswith(b"PK\x03\x04"):
+        return None, MSG_ZIP_AS_NOTEBOOK.format(file=file)
+    try:  # UTF-8 (with or without its BOM), or UTF-16 as some Windows editors save it
+        utf16 = data.startswith((b"\xff\xfe", b"\xfe\xff"))
+        text = data.decode("utf-16" if utf16 else "utf-8-sig")
     except UnicodeDecodeError:
         return None, MSG_NOT_UTF8.format(file=file)
     try:
@@ -71,12 +83,22 @@ def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, 
         return None, MSG_NOT_JSON.format(file=file, detail=detail, filename=filename)
     except RecursionError:
         return None, MSG_NOT_JSON.format(file=file, detail="nested too deeply", filename=filename)
+    except ValueError:  # an integer literal of thousands of digits
+        return None, MSG_NOT_JSON.format(file=file, detail="a number too long", filename=filename)
     if not isinstance(obj, dict):
         return None, MSG_NOT_NOTEBOOK.format(file=file, detail=f"a JSON {type(obj).__name__}")
     if not isinstance(obj.get("cells"), list) and not isinstance(obj.get("worksheets"), list):
         return None, MSG_NOT_NOTEBOOK.format(file=file, detail="it has no 'cells'")
+    cells = obj.get("cells")
+    if isinstance(cells, list) and len(cells) > MAX_CELLS:
+        # nbformat's validation of 10**5 cells costs seconds: the JSON is graded as is
+        note = NOTE_TOO_MANY_CELLS.format(count=len(cells), limit=MAX_CELLS, first=MAX_CELLS + 1)
+        obj["cells"] = cells[:MAX_CELLS]
+        return _well_typed(obj, [note]), None
     try:
-        nb = nbformat.reads(text, as_version=4, capture_validation_error={})
+        with warnings.catch_warnings():  # missing ids, duplicate ids...: not the student's concern
+            warnings.simplefilter("ignore")
+            nb = nbformat.reads(text, as_version=4, capture_validation_error={})
         if isinstance(nb.get("cells"), list):
             return _well_typed(nb), None
     except Exception:  # noqa: BLE001 -- nbformat raises many kinds; fall back to the JSON
@@ -86,6 +108,8 @@ def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, 
     return None, MSG_NOT_NOTEBOOK.format(file=file, detail="an old format that cannot be read")
 
 
+#: the most cells a notebook may have (the assignment's have about 30)
+MAX_CELLS = 2000
 #: the most code one cell may hold (the reference's largest cell is about 4 kB; a
 #: cell far beyond this is pasted data or an attack, and parsing it would cost the
 #: grader seconds and gigabytes)
@@ -103,7 +127,7 @@ NOTE_CODE_TOO_LARGE = (
 NOTES_KEY = "_rlgrader_intake_notes"
 
 
-def _well_typed(nb: dict) -> dict:
+def _well_typed(nb: dict, notes: list[str] | None = None) -> dict:
     """``nb`` with only what the grader can read: cells that are objects, each with a
     text ``cell_type`` and a text ``source`` (a list of lines joined, items that are
     not text dropped: ``["x = 1\\n", 5]`` is ``"x = 1\\n"``) and a dict ``metadata``;
@@ -111,7 +135,7 @@ def _well_typed(nb: dict) -> dict:
     is emptied, with a note under :data:`NOTES_KEY`.  A notebook that passed through
     a broken tool is graded on what survives."""
     cells: list = []
-    notes: list[str] = []
+    notes = list(notes or [])
     code = 0
     for cell in nb.get("cells", []):
         if not isinstance(cell, dict):
@@ -119,7 +143,7 @@ def _well_typed(nb: dict) -> dict:
         source = cell.get("source", "")
         if isinstance(source, list):
             source = "".join(s for s in source if isinstance(s, str))
-        cell["source"] = source if isinstance(source, str) else ""
+        cell["source"] = _encodable(source) if isinstance(source, str) else ""
         if not isinstance(cell.get("cell_type"), str):
             cell["cell_type"] = "raw"
         if cell["cell_type"] == "code":
@@ -148,6 +172,16 @@ def _well_typed(nb: dict) -> dict:
     if notes:
         nb[NOTES_KEY] = notes
     return nb
+
+
+def _encodable(text: str) -> str:
+    """``text`` with its lone surrogates (``"\\udce9"`` in the JSON: no editor writes
+    them, and no UTF-8 file can hold them) replaced by ``?``."""
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "replace").decode("utf-8")
 
 
 # ------------------------------------------------------------------------ matching

@@ -47,6 +47,23 @@ MSG_TOO_DEEP = (
     "submit it at most {limit} folders down"
 )
 MAX_DEEP_SCAN = 2000  #: entries looked at below the depth limit, to report what is there
+#: a zip member may expand to this many times its compressed size (notebooks, even
+#: with images, compress less than 20:1; a zip bomb compresses 1000:1), and always
+#: to BOMB_FLOOR bytes
+MAX_RATIO = 200
+BOMB_FLOOR = 1024**2
+MSG_BOMB = (
+    "{file} expands to more than {ratio} times its compressed size (a zip bomb?) and "
+    "was not read; submit the notebook itself"
+)
+NOTE_UNSAFE_PATH = (
+    "{file} in {zip} was not read: its path leaves the archive (absolute or with '..'); "
+    "zip the notebooks from their own folder"
+)
+NOTE_NESTED_ZIP = (
+    "{file} in {zip} is a zip inside the zip and was not opened; submit the notebooks "
+    "themselves, or one zip of them"
+)
 
 
 @dataclass
@@ -88,6 +105,13 @@ class Submission:
         return h.hexdigest()
 
 
+def printable(name: str) -> str:
+    """A file name from a submission as one printable line: control characters (a
+    newline, an ANSI escape) and lone surrogates become ``?``."""
+    name = name.encode("utf-8", "replace").decode("utf-8")
+    return re.sub(r"[\x00-\x1f\x7f-\x9f]", "?", name)
+
+
 def safe_student_id(name: str) -> str:
     """A student id usable as a folder name: letters (any script, NFC), digits, ``._-@+``.
 
@@ -120,7 +144,7 @@ def read_folder(path: Path, student: str) -> Submission:
             if fname.startswith("."):
                 continue
             full = Path(dirpath, fname)
-            name = str(rel / fname) if rel.parts else fname
+            name = printable(str(rel / fname) if rel.parts else fname)
             lower = fname.lower()
             if not (lower.endswith(".ipynb") or lower.endswith(".zip")):
                 continue
@@ -240,16 +264,20 @@ def read_zip_bytes(
         return sub
     total = 0
     for info in sorted(infos, key=lambda i: i.filename):
-        member = info.filename.replace("\\", "/")
+        member = printable(info.filename.replace("\\", "/"))
         parts = [p for p in member.split("/") if p not in ("", ".")]
-        if (
-            info.is_dir()
-            or not parts
-            or ".." in parts
-            or member.startswith("/")
-            or any(p.startswith(".") or p == "__MACOSX" or p == ".ipynb_checkpoints" for p in parts)
-            or not parts[-1].lower().endswith(".ipynb")
-        ):
+        if info.is_dir() or not parts:
+            continue
+        kind = parts[-1].lower().rsplit(".", 1)[-1]
+        if kind == "ipynb" and (".." in parts or member.startswith("/")):
+            sub.notes.append(NOTE_UNSAFE_PATH.format(file=member, zip=name))
+            continue
+        if any(p.startswith(".") or p in ("__MACOSX", ".ipynb_checkpoints") for p in parts):
+            continue
+        if kind == "zip":
+            sub.notes.append(NOTE_NESTED_ZIP.format(file="/".join(parts), zip=name))
+            continue
+        if kind != "ipynb":
             continue
         if stat.S_ISLNK(info.external_attr >> 16):
             sub.files.append(
@@ -260,8 +288,10 @@ def read_zip_bytes(
             break
         rel = "/".join(parts)
         try:
+            packed = max(min(info.compress_size, len(data)), 1)  # its header may lie
+            cap = min(MAX_NOTEBOOK_BYTES, max(BOMB_FLOOR, MAX_RATIO * packed))
             with zf.open(info) as f:
-                content = f.read(MAX_NOTEBOOK_BYTES + 1)
+                content = f.read(cap + 1)
         except (
             zipfile.BadZipFile,
             RuntimeError,
@@ -277,6 +307,11 @@ def read_zip_bytes(
                         file=f"{name}:{rel}", detail=str(exc) or type(exc).__name__
                     ),
                 )
+            )
+            continue
+        if len(content) > cap and cap < MAX_NOTEBOOK_BYTES:
+            sub.files.append(
+                NotebookFile(rel, problem=MSG_BOMB.format(file=f"{name}:{rel}", ratio=MAX_RATIO))
             )
             continue
         if len(content) > MAX_NOTEBOOK_BYTES:

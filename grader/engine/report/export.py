@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from grader.engine.report.model import num
+from grader.engine.report.text import CsvWriter
 from grader.errors import GraderError
 
 CANVAS_COLUMNS = ["Student", "ID", "SIS User ID", "SIS Login ID", "Section"]
@@ -148,7 +149,7 @@ def _comment(s: dict | None) -> str:
 def canvas_csv(book: dict, assignment: str, roster: list[dict[str, str]] | None = None) -> Export:
     """The Canvas gradebook import file: the five matching columns, one assignment column."""
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
+    w = CsvWriter(buf, lineterminator="\n")
     w.writerow([*CANVAS_COLUMNS, assignment])
     warnings: list[str] = []
     for sid, s, r in _rows(book, roster, "canvas"):
@@ -175,7 +176,7 @@ def canvas_csv(book: dict, assignment: str, roster: list[dict[str, str]] | None 
 def moodle_csv(book: dict, roster: list[dict[str, str]] | None = None) -> Export:
     """The Moodle grading worksheet: ``Participant <id>``, the grade and a comment."""
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
+    w = CsvWriter(buf, lineterminator="\n")
     w.writerow(MOODLE_COLUMNS)
     max_total = sum(q["max_points"] for q in book["questions"].values())
     warnings: list[str] = []

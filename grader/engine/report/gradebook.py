@@ -17,7 +17,6 @@ byte-identical gradebooks.
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import sys
@@ -30,6 +29,7 @@ from grader.engine.report.files import write_atomic
 from grader.engine.report.model import class_summary, num
 from grader.engine.report.plots import summary_png
 from grader.engine.report.render import render_summary
+from grader.engine.report.text import CsvWriter, plain
 from grader.engine.results import (
     GRADER_VERSION,
     CaseGrade,
@@ -112,7 +112,7 @@ def gradebook_dict(book: Gradebook) -> dict[str, Any]:
 
 def gradebook_csv(book: Gradebook) -> str:
     buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
+    w = CsvWriter(buf, lineterminator="\n")
     topics = book_topics(book)
     head = ["student", "name", "lms_id", "total", "max_total", "penalty", "final"]
     w.writerow([*head, *topics, *book.qids])
@@ -160,7 +160,7 @@ def print_gradebook(book: Gradebook, file=None) -> None:
     head = f"{'student':<20}" + "".join(f"{t[:12]:>13}" for t in topics) + f"{'total':>10}"
     f.write(head + "\n" + "-" * len(head) + "\n")
     for s in book.students:
-        row = f"{s.student[:20]:<20}"
+        row = f"{plain(s.student)[:20]:<20}"
         for t in topics:
             qs = [s.questions[q] for q in book.qids if q.startswith(t + ".")]
             row += (

@@ -26,7 +26,12 @@ from assignments.questions import questions_for
 from grader.authoring import samples
 from grader.commands import main as cli_main
 from grader.engine.intake import discover, parse_notebook, read, safe_student_id
-from grader.engine.intake.identity import NOTE_RESERVED, RESERVED_IDS
+from grader.engine.intake.identity import (
+    NOTE_RESERVED,
+    NOTE_UNSAFE_START,
+    RESERVED_IDS,
+    UNSAFE_START,
+)
 from grader.engine.intake.match import MAX_CELL_CHARS, MAX_CODE_CHARS, NOTES_KEY
 from grader.engine.judge import codec
 from grader.engine.judge.codec import WrongType, decode
@@ -224,16 +229,37 @@ def test_many_small_zips_cannot_add_up_past_the_students_limit(
 
 
 @pytest.mark.parametrize(
-    "folder", ["gradebook.csv", "summary.txt", "Summary.PNG", "overrides.csv", "-rf"]
+    "folder, note",
+    [
+        ("gradebook.csv", NOTE_RESERVED),
+        ("summary.txt", NOTE_RESERVED),
+        ("Summary.PNG", NOTE_RESERVED),
+        ("overrides.csv", NOTE_RESERVED),
+        ("-rf", NOTE_UNSAFE_START),
+        ("+SUM(A1)", NOTE_UNSAFE_START),
+        ("@cmd", NOTE_UNSAFE_START),
+        ("--out", NOTE_UNSAFE_START),
+    ],
 )
-def test_a_student_named_like_an_output_file_gets_another_id(tmp_path, folder):
+def test_a_student_named_like_an_output_file_gets_another_id(tmp_path, folder, note):
     subs = tmp_path / "subs"
     samples.write(samples.stub_notebook("bandits"), subs / folder / "01_bandits.ipynb")
     (got,) = discover(subs)
-    assert got.student.casefold() not in RESERVED_IDS and not got.student.startswith("-")
+    assert got.student.casefold() not in RESERVED_IDS
+    assert not got.student.startswith(UNSAFE_START)
     assert got.student.startswith("student_")
     name = safe_student_id(folder)
-    assert NOTE_RESERVED.format(source=got.source, name=name, id=got.student) in got.notes
+    assert note.format(source=got.source, name=name, id=got.student) in got.notes
+
+
+@pytest.mark.parametrize("folder", ["gradebook", "summary.txt.bak", "a-rf", "ann+bob", "x@y"])
+def test_an_ordinary_name_keeps_its_id(tmp_path, folder):
+    """The control: a name that only contains those characters, or resembles an
+    output file, is the student's id as it is."""
+    subs = tmp_path / "subs"
+    samples.write(samples.stub_notebook("bandits"), subs / folder / "01_bandits.ipynb")
+    (got,) = discover(subs)
+    assert got.student == safe_student_id(folder) and got.notes == []
 
 
 def test_grading_a_class_with_reserved_names_writes_every_output(tmp_path):
