@@ -201,10 +201,25 @@ def _key(k: Any) -> Any:
 
 def _decode_array(x: dict, decode_item: Callable[[Any], Any]) -> np.ndarray | WrongType:
     flat, dtype, shape = x.get("__ndarray__"), x.get("dtype"), x.get("shape")
-    if not (isinstance(flat, list) and dtype in DTYPES and isinstance(shape, list)):
+    if not (isinstance(flat, list) and isinstance(dtype, str) and dtype in DTYPES):
         return WrongType("ndarray")
-    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape):
+    if not isinstance(shape, list):
         return WrongType("ndarray")
+    if not all(type(n) is int and 0 <= n <= MAX_SIDE for n in shape):
+        return WrongType("ndarray")  # an empty array's sides are bounded too: numpy's are
+    try:
+        return _build_array(flat, dtype, shape, decode_item)
+    except (OverflowError, ValueError, MemoryError):  # numpy refuses the shape or values
+        return WrongType("ndarray")
+
+
+#: the longest side an array may have: an empty array's other sides may be anything
+#: numpy accepts (``(0, 10**12)``), but not ``(0, 10**400)``; what numpy itself refuses
+#: (``(0, 2**62, 2**62)``, "array is too big") is caught as it refuses
+MAX_SIDE = 2**62
+
+
+def _build_array(flat: list, dtype: str, shape: list, decode_item) -> np.ndarray | WrongType:
     if 0 in shape:  # empty: the product of the other sides may be anything
         if flat:
             return WrongType("ndarray")
@@ -218,7 +233,8 @@ def _decode_array(x: dict, decode_item: Callable[[Any], Any]) -> np.ndarray | Wr
         values = [decode_item(v) if isinstance(v, dict) else v for v in flat]
         if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values):
             return WrongType("ndarray")
-        return np.array(values, dtype=np.float64).astype(dtype).reshape(shape)
+        with np.errstate(over="ignore"):  # 1e300 as float16 is inf, judged as such
+            return np.array(values, dtype=np.float64).astype(dtype).reshape(shape)
     if dtype == "str":
         if not all(isinstance(v, str) for v in flat):
             return WrongType("ndarray")

@@ -114,6 +114,8 @@ def fmt(x: Any, digits: int = 6) -> str:
     if isinstance(x, tuple):
         inner = ", ".join(fmt(v, digits) for v in x[:8])
         return f"({inner}{', ...' if len(x) > 8 else ''}{',' if len(x) == 1 else ''})"
+    if isinstance(x, np.ndarray) and x.ndim == 0:  # np.array(0.5): described as its value
+        return fmt(x.item(), digits) if x.dtype != object else "a 0-d object array"
     if isinstance(x, np.ndarray):
         # judged by the shape, never by walking it: an empty (1000, 3000, 0) array has
         # size 0 but three million rows
