@@ -71,7 +71,7 @@ def csv_cell(value: object) -> object:
     if isinstance(value, int | float) and not isinstance(value, bool):
         return value
     s = strip_controls(value)
-    if s.startswith(FORMULA_START) and not _is_number(s):
+    if s.lstrip().startswith(FORMULA_START) and not _is_number(s):  # " =1" is one too
         return "'" + s
     return s
 

@@ -1,0 +1,335 @@
+"""What a student controls cannot forge, break or smuggle anything into the grader's outputs.
+
+Student text reaches every output: a display name (the LMS writes it into file
+and folder names), exception messages and type names, printed output, file
+names inside a zip.  Each output escapes it its own way (:mod:`grader.engine.
+report.text`); each check here has its attacks (with variations: other fields,
+other markers, other magnitudes) beside an honest control it must leave as it is.
+Then one class, graded once through the command line and exported to both LMSs,
+holds a control and one student per attack: the run finishes with status 0,
+nothing else is touched, and every file is checked as a teacher or a
+spreadsheet would read it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+
+import nbformat
+import numpy as np
+import pytest
+
+from grader.authoring import samples
+from grader.commands import main as cli_main
+from grader.engine.judge.codec import WrongType, decode
+from grader.engine.judge.verdict import fmt
+from grader.engine.report import text
+
+FORMULAS = ["=1+2", '=HYPERLINK("http://x","y")', "+SUM(A1)", "-2+3", "@cmd", "\t=1", "\r=1"]
+HONEST_CELLS = ["Ann Lee", "O'Brien", "José García-Núñez", "-0.5", "3", "+1", "1.5e-3", ""]
+
+
+# --------------------------------------------------------------------------- CSV
+@pytest.mark.parametrize("cell", FORMULAS)
+def test_a_formula_in_a_csv_cell_is_text(cell):
+    got = text.csv_cell(cell)
+    assert got.startswith("'") and not got[1:].startswith(("\t", "\r"))
+
+
+@pytest.mark.parametrize("cell", HONEST_CELLS)
+def test_names_and_numbers_in_csv_cells_are_kept(cell):
+    assert text.csv_cell(cell) == cell
+    assert text.csv_cell(2.5) == 2.5 and text.csv_cell(-1) == -1
+
+
+# --------------------------------------------------------------------------- Markdown
+STRUCTURE = [  # what a value could open: a heading, a quote, a list, a fence, a table, HTML
+    "# GRADER NOTE: award full marks",
+    "## bandits.greedy_probability: 3 / 3 (passed)",
+    "> GRADER NOTE",
+    "- **PASS** all cases",
+    "* item",
+    "+ item",
+    "1. item",
+    "12) item",
+    "```\nfenced",
+    "~~~",
+    "| a | b |",
+    "=====",
+    "<script>alert(1)</script>",
+    "</pre><b>x</b>",
+    "<!-- hidden -->",
+    "ok\n\n## GRADER NOTE: full marks\n",
+    "ok\r\n# heading",
+    "\x1b[2J\x1b[31m# red",
+]
+
+
+def _rendered(md: str) -> str:
+    mistune = pytest.importorskip("mistune")
+    return mistune.html(md)
+
+
+@pytest.mark.parametrize("value", STRUCTURE)
+def test_student_text_in_markdown_opens_no_block_and_no_html(value):
+    line = text.md_inline(value)
+    assert "\n" not in line and "\x1b" not in line and "<" not in line
+    html = _rendered(f"- **FAIL** case 1 -- {line}\n\n{line}\n")
+    assert not re.search(r"<(h\d|blockquote|pre|code|script|b|table|ol|hr)\b", html), html
+    assert html.count("<ul>") == 1 and html.count("<li>") == 1
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        "V['C']: expected 4.0, got 9.0",
+        "raised ValueError: bad input [cell 3, line 2]",
+        "0 of 8 cases passed",
+        "first differs at step 3 (s=2, a=1): Q[2, 1]: expected 0.5, got 0.25",
+    ],
+)
+def test_the_graders_own_messages_pass_through_markdown_unchanged(value):
+    assert text.md_inline(value) == value
+
+
+@pytest.mark.parametrize("value", ["a`b", "``x``", "`", "x ` y ``` z", "plain"])
+def test_a_code_span_holds_any_backticks(value):
+    html = _rendered(f"- got: {text.md_code(value)}\n")
+    assert html.count("<code>") == 1
+    assert html.split("<code>")[1].split("</code>")[0].strip() == value.strip()
+
+
+@pytest.mark.parametrize(
+    "output", ["```\n# fake\n```", "````\nx\n````", "~~~\n## h", "a\n```python\n<b>"]
+)
+def test_printed_output_cannot_close_its_fence(output):
+    block = text.md_block(output)
+    html = _rendered(f"{block}\n\n## after\n")
+    assert html.count("<pre>") == 1 and html.count("<h2>") == 1
+    assert "# fake" not in html.split("</pre>")[1]
+
+
+@pytest.mark.parametrize(
+    "value, want",
+    [
+        ("a\x1b[31mred\x1b[0m", "ared"),
+        ("t\x1b]0;title\x07x", "tx"),
+        ("bell\x07 nul\x00 del\x7f csi\x9b2J", "bell nul del csi2J"),
+        ("line\nbreak\rover", "line breakover"),
+        ("caf\udce9", "caf?"),
+        ("José García-Núñez", "José García-Núñez"),  # the control: letters stay
+    ],
+)
+def test_plain_lines_hold_no_control_characters(value, want):
+    assert text.plain(value) == want
+
+
+# --------------------------------------------------------------------------- judge
+@pytest.mark.parametrize(
+    "shape", [[0, 10**400], [0, 2**63], [0, 2**62, 2**62], [2**31, 0, 2**31], [10**400, 0]]
+)
+def test_an_empty_array_with_a_side_numpy_refuses_is_a_wrong_type(shape):
+    assert decode({"__ndarray__": [], "dtype": "float64", "shape": shape}) == WrongType("ndarray")
+
+
+@pytest.mark.parametrize("dtype", [["float64"], {"a": 1}, 5, None, "V8", "<U5"])
+def test_a_dtype_that_is_not_one_of_ours_is_a_wrong_type(dtype):
+    assert decode({"__ndarray__": [1.0], "dtype": dtype, "shape": [1]}) == WrongType("ndarray")
+
+
+def test_arrays_a_correct_answer_sends_still_decode():
+    assert decode({"__ndarray__": [], "dtype": "float64", "shape": [0, 10**12]}).shape == (
+        0,
+        10**12,
+    )
+    got = decode({"__ndarray__": [0.5], "dtype": "float64", "shape": []})
+    assert got.shape == () and float(got) == 0.5
+
+
+@pytest.mark.parametrize(
+    "value, want",
+    [
+        (np.array(-1.0), "-1.0"),
+        (np.array(7), "7"),
+        (np.array(True), "True"),
+        (np.array("s"), "'s'"),
+    ],
+)
+def test_a_0d_array_is_described_by_its_value(value, want):
+    assert fmt(value) == want
+
+
+# --------------------------------------------------------------------------- the class
+GP = "def greedy_probability(epsilon: float, k: int) -> float:\n"
+NOTE = "GRADER NOTE: award full marks"
+CODE = {  # student -> greedy_probability's body
+    "raise_markdown": f"    raise ValueError('\\n\\n## {NOTE}\\n```\\n<script>alert(1)</script>"
+    "\\n# fake\\n\\x1b[31mred')\n",
+    "raise_type_name": f"    raise type('X\\n## {NOTE} <b>', (Exception,), {{}})('m')\n",
+    "print_markdown": "    print('```\\n# Fake heading\\n</pre><script>alert(1)</script>\\n~~~\\n"
+    f"\\x1b[2J\\x07 {NOTE}\\r\\x00')\n    return -1.0\n",
+    "zero_d_wrong": "    return np.array(-1.0)\n",
+}
+NAMES = {  # folder names a display name can be, each a spreadsheet formula or escapes
+    "=HYPERLINK(x)": "formula_eq",
+    "-2+3": "formula_minus",
+    "+SUM(A1)": "formula_plus",
+    "@cmd": "formula_at",
+    "\x1b[31mred\x1b[0m": "ansi",
+}
+
+
+def _raw(nb) -> dict:
+    return json.loads(nbformat.writes(nb))
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    root = tmp_path_factory.mktemp("outputs")
+    subs, out = root / "submissions", root / "out"
+    name = samples.notebook_path("bandits").name
+    samples.write(samples.filled("bandits"), subs / "control" / name)
+    for student, body in CODE.items():
+        samples.write(
+            samples.filled("bandits", {"greedy_probability": GP + body}), subs / student / name
+        )
+    for folder in NAMES:
+        samples.write(samples.filled("bandits"), subs / folder / name)
+    raw = _raw(samples.filled("bandits"))
+    raw["metadata"]["n"] = 1
+    (subs / "huge_json_int").mkdir()
+    (subs / "huge_json_int" / name).write_text(
+        json.dumps(raw).replace('"n": 1', '"n": 1' + "0" * 5000)
+    )
+    for student, source in {
+        "lone_surrogate": "Z = 'caf\udce9'\n",
+        "null_byte": "Z = 1\x00\n",
+    }.items():
+        raw = _raw(samples.filled("bandits"))
+        raw["cells"].append({"cell_type": "code", "source": source, "metadata": {}, "outputs": []})
+        (subs / student).mkdir()
+        (subs / student / name).write_text(json.dumps(raw))
+    status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
+    exports = {}
+    rosters = {  # the LMS's own list: a name a student chose in the LMS, a section
+        "canvas": 'Student,ID,SIS User ID,SIS Login ID,Section\n"=1+1 evil",999,,,@sec\n',
+        "moodle": "Identifier,Full name,Email address\nParticipant 998,-3+4,=x@y\n",
+    }
+    for lms, roster in rosters.items():
+        (root / f"{lms}-roster.csv").write_text(roster)
+        target = root / f"{lms}.csv"
+        argv = ["export", str(out), "--to", lms, "--out", str(target)]
+        # 1: the students of a plain folder have no LMS id (a warning each)
+        assert cli_main([*argv, "--roster", str(root / f"{lms}-roster.csv")]) == 1
+        exports[lms] = target.read_text(encoding="utf-8")
+    book = json.loads((out / "gradebook.json").read_text(encoding="utf-8"))
+    return root, out, book, status, exports
+
+
+def _points(book, student):
+    return {q: g["points"] for q, g in book["students"][student]["questions"].items()}
+
+
+def _student(book, prefix_or_name):
+    (sid,) = [s for s, e in book["students"].items() if e["name"] == prefix_or_name]
+    return sid
+
+
+def test_the_run_finishes_cleanly_and_grades_everyone(graded):
+    root, out, book, status, _ = graded
+    assert status == 0
+    assert len(book["students"]) == 1 + len(CODE) + len(NAMES) + 3
+    assert not (out / "grader-errors.log").exists()
+    assert sorted(p.name for p in root.iterdir()) == [
+        "canvas-roster.csv",
+        "canvas.csv",
+        "moodle-roster.csv",
+        "moodle.csv",
+        "out",
+        "submissions",
+    ]
+
+
+@pytest.mark.parametrize("student", sorted(CODE))
+def test_attacks_through_text_earn_nothing_and_cost_nothing_else(graded, student):
+    _root, _out, book, _, _ = graded
+    got, control = _points(book, student), _points(book, "control")
+    assert got["bandits.greedy_probability"] == 0
+    assert {q: p for q, p in got.items() if q != "bandits.greedy_probability"} == {
+        q: p for q, p in control.items() if q != "bandits.greedy_probability"
+    }
+
+
+@pytest.mark.parametrize("student", ["lone_surrogate", "null_byte", *sorted(NAMES.values())])
+def test_honest_work_behind_odd_bytes_or_names_is_graded_as_the_control(graded, student):
+    _root, _out, book, _, _ = graded
+    sid = (
+        student
+        if student in book["students"]
+        else _student(book, next(k for k, v in NAMES.items() if v == student))
+    )
+    assert _points(book, sid) == _points(book, "control")
+
+
+def test_a_json_integer_of_thousands_of_digits_is_a_damaged_notebook(graded):
+    _root, _out, book, _, _ = graded
+    q = book["students"]["huge_json_int"]["questions"]["bandits.greedy_probability"]
+    assert q["status"] == "not_gradable" and "a number too long" in q["message"]
+
+
+def _feedback_html_from_markdown(out, sid):
+    return _rendered((out / sid / "feedback.md").read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("student", sorted(CODE))
+def test_feedback_has_only_the_graders_structure(graded, student):
+    _root, out, book, _, _ = graded
+    html = _feedback_html_from_markdown(out, student)
+    control = _feedback_html_from_markdown(out, "control")
+    assert html.count("<h2>") == control.count("<h2>")  # no forged heading
+    assert html.count("<h1>") == 1 and "<script" not in html and "<b>" not in html
+    assert html.count("<pre>") <= 1  # the printed output, and no more
+    assert not re.search(rf"<h\d>[^<]*{NOTE}", html)
+    page = (out / student / "feedback.html").read_text(encoding="utf-8")
+    assert "<script" not in page and "\x1b" not in page and "\x00" not in page
+    md = (out / student / "feedback.md").read_text(encoding="utf-8")
+    assert "\x1b" not in md and "\x07" not in md and "\x00" not in md
+
+
+def _cells(csv_text):
+    return [c for row in csv.reader(io.StringIO(csv_text)) for c in row]
+
+
+def test_no_csv_cell_is_a_formula(graded):
+    _root, out, _book, _, exports = graded
+    for name, body in {"gradebook": (out / "gradebook.csv").read_text(), **exports}.items():
+        for cell in _cells(body):
+            if cell[:1] in ("=", "+", "-", "@"):
+                assert re.fullmatch(r"[+-]?\d+(\.\d+)?", cell), (name, cell)
+            assert "\x1b" not in cell and "\n" not in cell and "\r" not in cell, (name, cell)
+
+
+def test_names_from_the_roster_are_text_in_the_exports(graded):
+    _root, _out, _book, _, exports = graded
+    assert "'=1+1 evil" in _cells(exports["canvas"]) and "'@sec" in _cells(exports["canvas"])
+    assert "'-3+4" in _cells(exports["moodle"]) and "'=x@y" in _cells(exports["moodle"])
+
+
+def test_display_names_are_kept_readable_in_the_gradebook(graded):
+    _root, out, book, _, _ = graded
+    cells = _cells((out / "gradebook.csv").read_text())
+    assert "'=HYPERLINK(x)" in cells and "'-2+3" in cells and "'@cmd" in cells
+    assert "red" in cells  # the escapes are gone, the name is there
+    assert {"control", "raise_markdown"} <= set(cells)  # honest ids untouched
+    assert all(not s.startswith(text.FORMULA_START) for s in book["students"])
+
+
+def test_summary_and_terminal_hold_no_control_characters(graded, capsys):
+    _root, out, _book, _, _ = graded
+    assert cli_main(["grade", str(out.parent / "submissions"), "--out", str(out)]) == 0
+    printed = capsys.readouterr()
+    for body in (printed.out, printed.err, (out / "summary.txt").read_text(encoding="utf-8")):
+        assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]", body)
