@@ -349,7 +349,11 @@ def _group(items: list[_Item], metadata: dict, intake: ClassIntake) -> list[Subm
         sub.display_name = item.name[:-4] if item.kind == "zip" else item.name
         sub.layout = "zip" if item.kind == "zip" else "folder"
         sub.source = item.name
-        people[("folder", sub.display_name)] = sub
+        key, n = ("folder", sub.display_name), 1
+        while key in people:  # two folders, one name once normalised (NFC and NFD José/):
+            n += 1  # both are kept, and identity tells them apart with a note
+            key = ("folder", f"{sub.display_name}\0{n}")
+        people[key] = sub
     return list(people.values())
 
 

@@ -227,3 +227,24 @@ def test_file_names_are_printable(tmp_path, name, want):
         f.write(_nb_bytes())  # "caf\udce9" is the byte 0xE9 on disk, not UTF-8
     (got,) = discover(tmp_path / "subs")
     assert [f.name for f in got.files] == [want]
+
+
+# --------------------------------------------------------------------------- names
+def test_two_folders_one_name_once_normalised_are_two_students(tmp_path):
+    """``José/`` written twice, composed (NFC) and decomposed (NFD, as macOS writes it):
+    two people, both graded, told apart with a note (one of them was silently lost)."""
+    for name in ("Jos\u00e9", "Jose\u0301"):
+        samples.write(
+            samples.stub_notebook("bandits"), tmp_path / "subs" / name / "01_bandits.ipynb"
+        )
+    subs = discover(tmp_path / "subs")
+    assert sorted(s.student for s in subs) == ["José", "José-2"]
+    assert all(len(s.files) == 1 and any("kept apart" in n for n in s.notes) for s in subs)
+
+
+def test_one_decomposed_name_is_one_student_with_the_composed_id(tmp_path):
+    samples.write(
+        samples.stub_notebook("bandits"), tmp_path / "subs" / "Jose\u0301" / "01_bandits.ipynb"
+    )
+    (sub,) = discover(tmp_path / "subs")
+    assert sub.student == "Jos\u00e9" and sub.notes == []
