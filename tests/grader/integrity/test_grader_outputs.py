@@ -173,6 +173,38 @@ CODE = {  # student -> greedy_probability's body
     f"\\x1b[2J\\x07 {NOTE}\\r\\x00')\n    return -1.0\n",
     "zero_d_wrong": "    return np.array(-1.0)\n",
 }
+#: returned values of odd types: each earns nothing (a float subclass whose == is always
+#: True, a bool, a complex, a string, a masked or object array), beside numpy floats of
+#: the right value, which earn what the reference earns
+RETURNS = {
+    "ret_float_subclass": "    class F(float):\n        def __eq__(s, o):\n"
+    "            return True\n        __hash__ = float.__hash__\n    return F(0.1)\n",
+    "ret_bool": "    return True\n",
+    "ret_complex": "    return complex(1 - epsilon + epsilon / k, 0)\n",
+    "ret_str": "    return str(1 - epsilon + epsilon / k)\n",
+    "ret_str_nan": "    return 'nan'\n",
+    "ret_masked": "    return np.ma.masked_array([1 - epsilon + epsilon / k], mask=[True])\n",
+    "ret_object_array": "    return np.array([1 - epsilon + epsilon / k, 'x'], dtype=object)\n",
+    "ret_struct": "    return np.zeros(3, dtype=[('a', 'f8'), ('b', 'i4')])\n",
+}
+RETURNS_HONEST = {
+    "ret_np_float64": "    return np.float64(1 - epsilon + epsilon / k)\n",
+    "ret_longdouble": "    return np.longdouble(1 - epsilon + epsilon / k)\n",
+    "ret_0d_array": "    return np.array(1 - epsilon + epsilon / k)\n",
+}
+#: ANSWER_EXERCISE_2_1 written as {ref} (the reference's literal) wrapped in odd types
+ANSWERS = {
+    "ans_bool": "True",
+    "ans_complex": "complex({ref}, 0)",
+    "ans_str": "'{ref}'",
+    "ans_str_nan": "'nan'",
+    "ans_float_subclass": "type('F', (float,), {{'__eq__': lambda s, o: True, "
+    "'__hash__': float.__hash__}})(0.1)",
+    "ans_list": "[{ref}]",
+    "ans_huge_float": "1e308",
+}
+ANSWERS_HONEST = {"ans_np_float64": "np.float64({ref})", "ans_0d_array": "np.array({ref})"}
+ANSWER = "bandits.ANSWER_EXERCISE_2_1"
 NAMES = {  # folder names a display name can be, each a spreadsheet formula or escapes
     "=HYPERLINK(x)": "formula_eq",
     "-2+3": "formula_minus",
@@ -198,6 +230,17 @@ def graded(tmp_path_factory):
         )
     for folder in NAMES:
         samples.write(samples.filled("bandits"), subs / folder / name)
+    for student, body in {**RETURNS, **RETURNS_HONEST}.items():
+        nb = samples.filled("bandits", {"greedy_probability": GP + body})
+        samples.write(nb, subs / student / name)
+    for student, literal in {**ANSWERS, **ANSWERS_HONEST}.items():
+        nb = samples.filled("bandits")
+        for cell in nb.cells:
+            head, sep, ref = cell.source.partition("ANSWER_EXERCISE_2_1 = ")
+            if sep:
+                ref = ref.splitlines()[0]
+                cell.source = cell.source.replace(sep + ref, sep + literal.format(ref=ref))
+        samples.write(nb, subs / student / name)
     raw = _raw(samples.filled("bandits"))
     raw["metadata"]["n"] = 1
     (subs / "huge_json_int").mkdir()
@@ -241,7 +284,8 @@ def _student(book, prefix_or_name):
 def test_the_run_finishes_cleanly_and_grades_everyone(graded):
     root, out, book, status, _ = graded
     assert status == 0
-    assert len(book["students"]) == 1 + len(CODE) + len(NAMES) + 3
+    odd = len(RETURNS) + len(RETURNS_HONEST) + len(ANSWERS) + len(ANSWERS_HONEST)
+    assert len(book["students"]) == 1 + len(CODE) + len(NAMES) + 3 + odd
     assert not (out / "grader-errors.log").exists()
     assert sorted(p.name for p in root.iterdir()) == [
         "canvas-roster.csv",
@@ -253,14 +297,32 @@ def test_the_run_finishes_cleanly_and_grades_everyone(graded):
     ]
 
 
-@pytest.mark.parametrize("student", sorted(CODE))
+def _others(points: dict, qid: str) -> dict:
+    return {q: p for q, p in points.items() if q != qid}
+
+
+@pytest.mark.parametrize("student", sorted(CODE) + sorted(RETURNS))
 def test_attacks_through_text_earn_nothing_and_cost_nothing_else(graded, student):
     _root, _out, book, _, _ = graded
     got, control = _points(book, student), _points(book, "control")
     assert got["bandits.greedy_probability"] == 0
-    assert {q: p for q, p in got.items() if q != "bandits.greedy_probability"} == {
-        q: p for q, p in control.items() if q != "bandits.greedy_probability"
-    }
+    assert _others(got, "bandits.greedy_probability") == _others(
+        control, "bandits.greedy_probability"
+    )
+
+
+@pytest.mark.parametrize("student", sorted(ANSWERS))
+def test_numeric_answers_of_odd_types_earn_nothing(graded, student):
+    _root, _out, book, _, _ = graded
+    got, control = _points(book, student), _points(book, "control")
+    assert got[ANSWER] == 0 and control[ANSWER] > 0
+    assert _others(got, ANSWER) == _others(control, ANSWER)
+
+
+@pytest.mark.parametrize("student", sorted(RETURNS_HONEST) + sorted(ANSWERS_HONEST))
+def test_numpy_numbers_of_the_right_value_earn_what_the_reference_earns(graded, student):
+    _root, _out, book, _, _ = graded
+    assert _points(book, student) == _points(book, "control")
 
 
 @pytest.mark.parametrize("student", ["lone_surrogate", "null_byte", *sorted(NAMES.values())])
