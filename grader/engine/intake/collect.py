@@ -42,6 +42,9 @@ from grader.engine.intake.read import (
 from grader.errors import OutputFolderError, SubmissionsNotFoundError
 
 MAX_CLASS_NOTEBOOKS = 20000
+#: the characters of a display name kept (Gradescope's metadata holds what a student
+#: typed as their name; a folder name is at most 255 bytes anyway)
+MAX_NAME = 200
 MSG_NOT_FOLDER = (
     "{root} is not a folder. Give the folder that holds one sub-folder or one .zip "
     "file per student (SUBMISSIONS/<student_id>/*.ipynb or SUBMISSIONS/<student_id>.zip), "
@@ -354,6 +357,8 @@ def _group(items: list[_Item], metadata: dict, intake: ClassIntake) -> list[Subm
             n += 1  # both are kept, and identity tells them apart with a note
             key = ("folder", f"{sub.display_name}\0{n}")
         people[key] = sub
+    for sub in people.values():  # a name from the LMS's metadata may be anything
+        sub.display_name = sub.display_name[:MAX_NAME]
     return list(people.values())
 
 

@@ -22,7 +22,7 @@ import pytest
 
 from grader.authoring import samples
 from grader.engine.cells import NOTE_SYNTAX, parse_cell
-from grader.engine.intake import discover, parse_notebook, read
+from grader.engine.intake import collect, discover, parse_notebook, read
 from grader.engine.intake import match as m
 from grader.engine.intake.read import (
     MSG_BOMB,
@@ -248,3 +248,17 @@ def test_one_decomposed_name_is_one_student_with_the_composed_id(tmp_path):
     )
     (sub,) = discover(tmp_path / "subs")
     assert sub.student == "Jos\u00e9" and sub.notes == []
+
+
+@pytest.mark.parametrize(
+    "length, kept", [(40, 40), (collect.MAX_NAME, collect.MAX_NAME), (10**6, collect.MAX_NAME)]
+)
+def test_a_display_name_from_the_lms_metadata_is_bounded(tmp_path, length, kept):
+    subs = tmp_path / "subs"
+    samples.write(samples.stub_notebook("bandits"), subs / "submission_1" / "01_bandits.ipynb")
+    name = "=" + "n" * (length - 1)
+    (subs / "submission_metadata.yml").write_text(
+        f"submission_1:\n  :submitters:\n  - :name: {name}\n    :sid: '7'\n"
+    )
+    (sub,) = discover(subs)
+    assert sub.display_name == name[:kept] and sub.layout == "gradescope"
