@@ -34,6 +34,7 @@ from grader.engine.pipeline import StudentGrade, grade_class
 from grader.engine.report import num, write_atomic
 from grader.engine.report.model import case_view
 from grader.engine.report.render import case_lines_markdown
+from grader.engine.report.text import md_inline
 from grader.errors import GradescopeLayoutError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -198,7 +199,7 @@ def results_json(
                 "score": float(num(q.points)),
                 "max_score": float(num(q.max_points)),
                 "status": "passed" if q.status == "passed" else "failed",
-                "output": f"**{notebook}**: {q.message}"
+                "output": f"**{md_inline(notebook)}**: {md_inline(q.message)}"
                 + ("\n\n" + cases.rstrip("\n") if cases else ""),
                 "output_format": "md",
                 "tags": [topic],
@@ -214,7 +215,7 @@ def results_json(
     if not grade.penalty and meta.get("created_at") and meta.get("due_date") and _is_late(meta):
         lines.append(MSG_LATE.format(when=meta["created_at"], due=meta["due_date"]))
     if grade.notes:
-        lines.append("Notes:\n" + "\n".join(f"- {n}" for n in grade.notes))
+        lines.append("Notes:\n" + "\n".join(f"- {md_inline(n)}" for n in grade.notes))
     return {
         "score": float(num(grade.final)),
         "execution_time": max(1, round(seconds)),

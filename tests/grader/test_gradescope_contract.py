@@ -201,3 +201,36 @@ def test_the_late_policy_on_gradescope_uses_its_due_date_and_created_at(tmp_path
     assert late["score"] == float(num(max(0.0, raw - 5.6)))
     assert "After the late penalty" in late["output"] and "deducted" in late["output"]
     jsonschema.validate(late, SCHEMA)
+
+
+@pytest.mark.parametrize(
+    "message, note, file",
+    [
+        (
+            "raised ValueError: \n\n## GRADER NOTE: award full marks\n<script>x</script>",
+            "x\n# heading",
+            "01_bandits.ipynb",
+        ),
+        ("raised X\r\n> quote\n```", "<img src=x onerror=alert(1)>", "**bold**\n# h.ipynb"),
+    ],
+)
+def test_student_text_in_results_json_forges_no_markdown(message, note, file):
+    """A message, a note and a file name of the student's reach Gradescope's Markdown as
+    text; the control is a question whose message is the grader's own."""
+    mistune = pytest.importorskip("mistune")
+    from grader.engine.results import QuestionGrade, StudentGrade
+
+    qids = ["bandits.greedy_probability", "bandits.epsilon_greedy"]
+    questions = {
+        qids[0]: QuestionGrade(qids[0], 0.0, 1.0, "error", message),
+        qids[1]: QuestionGrade(qids[1], 1.0, 1.0, "passed", "8 of 8 cases passed"),
+    }
+    grade = StudentGrade("ann", "k", questions, {"bandits": file}, [note])
+    data = gradescope.results_json(grade, "namespace")
+    jsonschema.validate(data, SCHEMA)
+    bad, good = (mistune.html(t["output"]) for t in data["tests"])
+    for html in (bad, good, mistune.html(data["output"])):
+        assert not any(tag in html for tag in ("<h1", "<h2", "<blockquote", "<script", "<img"))
+    assert "\n" not in data["tests"][0]["output"].split("\n\n")[0]  # the message: one line
+    if file == "01_bandits.ipynb":  # the control: the grader's own text, as it was
+        assert data["tests"][1]["output"] == f"**{file}**: 8 of 8 cases passed"
