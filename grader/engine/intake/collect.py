@@ -30,11 +30,13 @@ from grader.engine.intake.layouts import (
 )
 from grader.engine.intake.read import (
     MAX_NOTEBOOK_BYTES,
+    MAX_ZIP_MEMBERS,
     MAX_ZIP_TOTAL_BYTES,
     NOTE_BOTH,
     NotebookFile,
     Submission,
     _read_capped,
+    directory_too_large,
     read_folder,
     read_zip_bytes,
     read_zip_file,
@@ -175,6 +177,8 @@ def _items_on_disk(root: Path, intake: ClassIntake) -> tuple[list[_Item], dict]:
 
 
 def _archive_names(data: bytes) -> list[str] | None:
+    if directory_too_large(data):
+        return None
     try:
         return [n.replace("\\", "/") for n in zipfile.ZipFile(io.BytesIO(data)).namelist()]
     except (zipfile.BadZipFile, OSError, ValueError, EOFError):
@@ -264,13 +268,15 @@ def _other_members(data: bytes, top: str) -> list[tuple[str, NotebookFile]]:
     and any other file (a ``problem`` saying it is no notebook), so that nobody whose
     submission is a zip, a script or a PDF disappears from the class (a person's
     folder appears whatever it holds; a loose file of Canvas's is its own person)."""
+    if directory_too_large(data):
+        return []
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
         infos = zf.infolist()
     except (zipfile.BadZipFile, OSError, ValueError, EOFError):
         return []
     out: list[tuple[str, NotebookFile]] = []
-    for info in infos:
+    for info in infos[:MAX_ZIP_MEMBERS]:
         member = info.filename.replace("\\", "/")
         rel = member[len(top) :] if top and member.startswith(top) else member
         parts = [p for p in rel.split("/") if p]

@@ -13,6 +13,7 @@ import io
 import os
 import re
 import stat
+import struct
 import time
 import unicodedata
 import zipfile
@@ -56,6 +57,10 @@ MSG_BOMB = (
     "{file} expands to more than {ratio} times its compressed size (a zip bomb?) and "
     "was not read; submit the notebook itself"
 )
+#: the bytes a zip's central directory may hold (an entry is 46 bytes, its name and its
+#: extra fields): zipfile parses all of it before anything can count the members, and
+#: 300,000 empty members (26 MB) cost 2 s and 160 MB
+MAX_DIRECTORY_BYTES = MAX_ZIP_MEMBERS * 1024
 NOTE_UNSAFE_PATH = (
     "{file} in {zip} was not read: its path leaves the archive (absolute or with '..'); "
     "zip the notebooks from their own folder"
@@ -239,6 +244,26 @@ def read_zip_file(path: Path, student: str) -> Submission:
     return read_zip_bytes(data, path.name, student, source=str(path))
 
 
+def directory_too_large(data: bytes) -> bool:
+    """Does the zip's end record announce more than :data:`MAX_ZIP_MEMBERS` members or
+    :data:`MAX_DIRECTORY_BYTES` of directory?  Read from the record (ZIP64 too), without
+    parsing the directory: what zipfile would parse is what the record says."""
+    floor, end = max(0, len(data) - 22 - 65535), len(data)
+    while True:  # the last record whose comment runs to the end of the file
+        end = data.rfind(b"PK\x05\x06", floor, end)
+        if end < 0:
+            return False  # no end record: zipfile refuses it itself
+        (comment,) = struct.unpack("<H", data[end + 20 : end + 22].ljust(2, b"\0"))
+        if end + 22 + comment == len(data):
+            break
+    entries, size = struct.unpack("<HI", data[end + 10 : end + 16])
+    if entries == 0xFFFF or size == 0xFFFFFFFF:
+        z64 = data.rfind(b"PK\x06\x06", 0, end)
+        if z64 >= 0 and z64 + 48 <= len(data):
+            entries, size = struct.unpack("<QQ", data[z64 + 32 : z64 + 48])
+    return entries > MAX_ZIP_MEMBERS or size > MAX_DIRECTORY_BYTES
+
+
 def read_zip_bytes(
     data: bytes,
     name: str,
@@ -253,6 +278,9 @@ def read_zip_bytes(
     ``max_bytes`` is what the student's folder has left (:func:`read_folder`).
     """
     sub = Submission(student, source or name)
+    if directory_too_large(data):
+        sub.problem = MSG_BAD_ZIP.format(file=name, detail=f"more than {MAX_ZIP_MEMBERS} files")
+        return sub
     try:
         zf = zipfile.ZipFile(io.BytesIO(data))
         infos = zf.infolist()

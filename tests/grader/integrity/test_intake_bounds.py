@@ -262,3 +262,43 @@ def test_a_display_name_from_the_lms_metadata_is_bounded(tmp_path, length, kept)
     )
     (sub,) = discover(subs)
     assert sub.display_name == name[:kept] and sub.layout == "gradescope"
+
+
+def _many(n: int, name_len: int = 1) -> bytes:
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as zf:
+        for i in range(n):
+            zf.writestr(zipfile.ZipInfo(f"{i:0{name_len}d}"), b"")
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize(
+    "members, name_len",
+    [(read.MAX_ZIP_MEMBERS + 1, 1), (70_000, 1), (1000, 3000)],  # count; ZIP64; directory bytes
+    ids=["one-too-many", "zip64", "long-names"],
+)
+def test_a_zip_directory_too_large_is_refused_before_it_is_parsed(monkeypatch, members, name_len):
+    """zipfile parses the whole central directory before anything can count it: the end
+    record's count and size are checked first, and zipfile is never called."""
+    data = _many(members, name_len)
+    assert read.directory_too_large(data)
+
+    def parse(*a, **kw):
+        raise AssertionError("the directory was parsed")
+
+    monkeypatch.setattr(read.zipfile, "ZipFile", parse)
+    sub = read_zip_bytes(data, "a.zip", "ann")
+    assert sub.problem == read.MSG_BAD_ZIP.format(
+        file="a.zip", detail=f"more than {read.MAX_ZIP_MEMBERS} files"
+    )
+
+
+def test_a_zip_with_as_many_members_as_allowed_and_a_comment_is_read():
+    buf = io.BytesIO(_many(read.MAX_ZIP_MEMBERS - 1))
+    with zipfile.ZipFile(buf, "a") as zf:
+        zf.writestr("01_bandits.ipynb", _nb_bytes())
+        zf.comment = b"a comment the end record counts " * 100
+    data = buf.getvalue()
+    assert not read.directory_too_large(data)
+    sub = read_zip_bytes(data, "a.zip", "ann")
+    assert sub.problem is None and [f.name for f in sub.files] == ["01_bandits.ipynb"]
