@@ -18,7 +18,6 @@ byte-identical gradebooks.
 from __future__ import annotations
 
 import io
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from grader.engine.report.files import write_atomic
 from grader.engine.report.model import class_summary, num
 from grader.engine.report.plots import summary_png
 from grader.engine.report.render import render_summary
-from grader.engine.report.text import CsvWriter, plain
+from grader.engine.report.text import CsvWriter, json_text, plain
 from grader.engine.results import (
     GRADER_VERSION,
     CaseGrade,
@@ -147,7 +146,7 @@ def write_gradebook(book: Gradebook) -> None:
     write_atomic(out / "gradebook.csv", gradebook_csv(book))
     write_atomic(
         out / "gradebook.json",
-        json.dumps(gradebook_dict(book), indent=1, ensure_ascii=False) + "\n",
+        json_text(gradebook_dict(book)),
     )
     write_atomic(out / "summary.txt", summary_text(book))
     write_atomic(out / "summary.png", summary_png(book))

@@ -15,7 +15,8 @@ field can be forgotten:
 * :func:`md_inline`: the same line, and it starts no Markdown block (no heading,
   quote, list, fence or table row), opens no HTML tag and no code span;
 * :func:`md_code`: an inline code span that no backtick inside can close;
-* :func:`md_block`: a fenced block that no line inside can close.
+* :func:`md_block`: a fenced block that no line inside can close;
+* :func:`json_text`: ``gradebook.json`` with the controls ``json`` leaves raw escaped.
 
 Every escaped value is text of the student's; the grader's own words (message
 templates) pass through the same functions unchanged, so they are safe by
@@ -25,6 +26,7 @@ construction, not by a list of fields.
 from __future__ import annotations
 
 import csv
+import json
 import re
 
 from markupsafe import Markup
@@ -119,6 +121,16 @@ def md_block(value: object) -> Safe:
     longest = max((len(r) for r in re.findall(r"`{3,}", s)), default=2)
     fence = "`" * (longest + 1)
     return Safe(f"{fence}\n{s}\n{fence}")
+
+
+def json_text(data: object) -> str:
+    """JSON with Unicode kept (names stay readable) but DEL and the C1 controls escaped
+    too (``json`` escapes only C0): ``cat gradebook.json`` cannot send a CSI (U+009B)."""
+    raw = json.dumps(data, indent=1, ensure_ascii=False) + "\n"
+    return _C1.sub(lambda m: f"\\u{ord(m.group()):04x}", raw)
+
+
+_C1 = re.compile(r"[\x7f-\x9f]")  # outside strings JSON has none: escaping is exact
 
 
 class CsvWriter:

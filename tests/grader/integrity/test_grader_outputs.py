@@ -127,6 +127,13 @@ def test_plain_lines_hold_no_control_characters(value, want):
     assert text.plain(value) == want
 
 
+@pytest.mark.parametrize("name", ["a\x9b2J", "\x1b[31mred", "del\x7f", "José García-Núñez"])
+def test_gradebook_json_escapes_every_control_and_keeps_letters(name):
+    raw = text.json_text({"name": name})
+    assert not re.search(r"[\x00-\x1f\x7f-\x9f]", raw.replace("\n", ""))
+    assert json.loads(raw) == {"name": name} and ("José" in raw) is ("José" in name)
+
+
 # --------------------------------------------------------------------------- judge
 @pytest.mark.parametrize(
     "shape", [[0, 10**400], [0, 2**63], [0, 2**62, 2**62], [2**31, 0, 2**31], [10**400, 0]]
@@ -276,11 +283,6 @@ def _points(book, student):
     return {q: g["points"] for q, g in book["students"][student]["questions"].items()}
 
 
-def _student(book, prefix_or_name):
-    (sid,) = [s for s, e in book["students"].items() if e["name"] == prefix_or_name]
-    return sid
-
-
 def test_the_run_finishes_cleanly_and_grades_everyone(graded):
     root, out, book, status, _ = graded
     assert status == 0
@@ -325,14 +327,10 @@ def test_numpy_numbers_of_the_right_value_earn_what_the_reference_earns(graded, 
     assert _points(book, student) == _points(book, "control")
 
 
-@pytest.mark.parametrize("student", ["lone_surrogate", "null_byte", *sorted(NAMES.values())])
+@pytest.mark.parametrize("student", ["lone_surrogate", "null_byte", *NAMES])
 def test_honest_work_behind_odd_bytes_or_names_is_graded_as_the_control(graded, student):
     _root, _out, book, _, _ = graded
-    sid = (
-        student
-        if student in book["students"]
-        else _student(book, next(k for k, v in NAMES.items() if v == student))
-    )
+    (sid,) = [s for s, e in book["students"].items() if student in (s, e["name"])]
     assert _points(book, sid) == _points(book, "control")
 
 
