@@ -212,6 +212,9 @@ ANSWERS = {
 }
 ANSWERS_HONEST = {"ans_np_float64": "np.float64({ref})", "ans_0d_array": "np.array({ref})"}
 ANSWER = "bandits.ANSWER_EXERCISE_2_1"
+#: the questions graded: every attack is on greedy_probability or the answer, and the
+#: others of a notebook are judged on the same path (run_testbed would cost the most)
+ONLY = ["--only", "bandits.greedy_probability", "bandits.epsilon_greedy", ANSWER]
 NAMES = {  # folder names a display name can be, each a spreadsheet formula or escapes
     "=HYPERLINK(x)": "formula_eq",
     "-2+3": "formula_minus",
@@ -262,7 +265,7 @@ def graded(tmp_path_factory):
         raw["cells"].append({"cell_type": "code", "source": source, "metadata": {}, "outputs": []})
         (subs / student).mkdir()
         (subs / student / name).write_text(json.dumps(raw))
-    status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
+    status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet", *ONLY])
     exports = {}
     rosters = {  # the LMS's own list: a name a student chose in the LMS, a section
         "canvas": 'Student,ID,SIS User ID,SIS Login ID,Section\n"=1+1 evil",999,,,@sec\n',
@@ -389,7 +392,7 @@ def test_display_names_are_kept_readable_in_the_gradebook(graded):
 
 def test_summary_and_terminal_hold_no_control_characters(graded, capsys):
     _root, out, _book, _, _ = graded
-    assert cli_main(["grade", str(out.parent / "submissions"), "--out", str(out)]) == 0
+    assert cli_main(["grade", str(out.parent / "submissions"), "--out", str(out), *ONLY]) == 0
     printed = capsys.readouterr()
     for body in (printed.out, printed.err, (out / "summary.txt").read_text(encoding="utf-8")):
         assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]", body)
