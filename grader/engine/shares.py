@@ -12,7 +12,6 @@ of Python's own.  :func:`merge` puts both back under the spec's case indexes.
 
 from __future__ import annotations
 
-import builtins
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,12 +23,25 @@ MSG_HIDDEN_SETUP = "the worker running the hidden cases could not run the notebo
 MSG_HIDDEN_TIMEOUT = "did not finish within {limit:g} s"
 MSG_NO_RESULT = "no result"
 
-#: exception type names reported from ``H`` as they are (any other: ``Exception``)
+#: exception type names reported from ``H`` as they are (any other: ``Exception``): the
+#: common ones only, so that the type a hidden case raised carries a few bits at most
+#: (a student's code choosing among all of Python's 70 could spell a hidden input)
 KNOWN_TYPES = frozenset(
-    name
-    for name, obj in vars(builtins).items()
-    if isinstance(obj, type) and issubclass(obj, BaseException)
-) | {"ValueTooLarge", "TimeShareExceeded", "EncodingError", "ProtocolError", "LinAlgError"}
+    {
+        "AttributeError",
+        "IndexError",
+        "KeyError",
+        "MemoryError",
+        "NameError",
+        "NotImplementedError",
+        "RecursionError",
+        "TypeError",
+        "ValueError",
+        "ZeroDivisionError",
+        "ValueTooLarge",
+        "TimeShareExceeded",
+    }
+)
 
 
 @dataclass

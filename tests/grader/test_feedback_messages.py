@@ -77,7 +77,7 @@ def test_hidden_cases_do_not_give_the_answer_away(sandbox):
     for c in hidden:
         assert c.label.startswith("hidden: ")
         assert "expected" not in c.message and not c.expected and not c.got
-        assert c.message.startswith("wrong value from step")
+        assert c.message == check.REASON_STEP
         assert c.detail  # the teacher still sees the full message
 
 

@@ -115,7 +115,7 @@ def exact_int(got: Any, want: int, where: str = "result") -> Verdict:
 
 
 MSG_PRECISION = "returned {dtype}, too coarse for these values: use float64"
-REASON_PRECISION = "returned {dtype}; use float64"
+REASON_PRECISION = "returned less precision than float64; use float64"
 
 
 def _low_precision(got: Any) -> float | None:

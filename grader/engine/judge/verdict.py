@@ -33,13 +33,17 @@ MSG_MUTATED = "changed its input {arg}; the function must not modify the caller'
 MSG_STEP = "first differs at step {step} ({step_input}): {detail}"
 MSG_PARTS = "wrong: {names} (see below)"
 
+#: The one-line reasons of hidden cases: text of the grader's own, never a property of
+#: the value that came back (its type's name, shape, length, dtype, the step where it
+#: went wrong), which the student's code chooses and could make spell a hidden input;
+#: ``got`` and ``step`` are accepted by ``format`` and left out on purpose.
 REASON_OK = "passed"
 REASON_VALUE = "wrong value (outside the tolerance)"
-REASON_TYPE = "wrong type: got {got}, expected {want}"
-REASON_SHAPE = "wrong shape: got {got}, expected {want}"
+REASON_TYPE = "wrong type: expected {want}"
+REASON_SHAPE = "wrong shape: expected {want}"
 REASON_RAISED = "raised {type}"
 REASON_MUTATED = "modified its input"
-REASON_STEP = "wrong value from step {step} on"
+REASON_STEP = "wrong value from one of the steps on"
 
 
 @dataclass
