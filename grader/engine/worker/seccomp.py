@@ -6,7 +6,9 @@ earlier one stored), System V shared memory, semaphores and message queues (they
 outlive the process), new namespaces (``unshare``, ``setns``, ``clone`` with a
 ``CLONE_NEW*`` flag), mounts, ``ptrace`` and ``process_vm_*`` (reading another
 process), ``bpf``, ``perf_event_open``, ``userfaultfd``, module loading, ``kexec``,
-``reboot`` and swap.  ``clone3`` answers ENOSYS (its flags sit in a struct the
+``reboot`` and swap; file locks (``flock``, ``fcntl``'s lock and lease commands) and
+watches (``inotify``, ``fanotify``, ``F_NOTIFY``), through which two workers that see the
+same read-only files could talk.  ``clone3`` answers ENOSYS (its flags sit in a struct the
 filter cannot read), so the C library falls back to ``clone``, whose flags it can.
 
 Honest code is untouched: ``fork``, threads, ``multiprocessing`` (POSIX
@@ -60,7 +62,19 @@ BLOCKED = (
     "swapon",
     "swapoff",
     "quotactl",
+    # a lock or a watch on a file both workers see (every read-only bind) is a channel
+    # between two workers running at the same time: the hidden one could spell its
+    # inputs in locks the public one reads and prints (fcntl's lock commands below)
+    "flock",
+    "inotify_init",
+    "inotify_init1",
+    "fanotify_init",
 )
+
+#: fcntl's commands refused (the others, F_GETFD, F_SETFL..., which ``open`` uses, pass):
+#: F_GETLK, F_SETLK, F_SETLKW, F_OFD_GETLK, F_OFD_SETLK, F_OFD_SETLKW, F_SETLEASE,
+#: F_GETLEASE, F_NOTIFY
+FCNTL_BLOCKED = (5, 6, 7, 36, 37, 38, 1024, 1025, 1026)
 
 #: (AUDIT_ARCH value, syscall numbers) per machine
 _X86_64 = {
@@ -71,7 +85,8 @@ _X86_64 = {
     "finit_module": 313, "bpf": 321, "userfaultfd": 323, "clone": 56, "clone3": 435,
     "kexec_file_load": 320, "open_by_handle_at": 304, "fsopen": 430, "fsmount": 432,
     "move_mount": 429, "open_tree": 428, "mount_setattr": 442, "quotactl": 179,
-    "swapon": 167, "swapoff": 168, "reboot": 169,
+    "swapon": 167, "swapoff": 168, "reboot": 169, "fcntl": 72, "flock": 73,
+    "inotify_init": 253, "inotify_init1": 294, "fanotify_init": 300,
 }  # fmt: skip
 _AARCH64 = {
     "shmget": 194, "semget": 190, "msgget": 186, "ptrace": 117, "chroot": 51, "mount": 40,
@@ -81,7 +96,8 @@ _AARCH64 = {
     "finit_module": 273, "bpf": 280, "userfaultfd": 282, "clone": 220, "clone3": 435,
     "kexec_file_load": 294, "open_by_handle_at": 265, "fsopen": 430, "fsmount": 432,
     "move_mount": 429, "open_tree": 428, "mount_setattr": 442, "quotactl": 60,
-    "swapon": 224, "swapoff": 225, "reboot": 142,
+    "swapon": 224, "swapoff": 225, "reboot": 142, "fcntl": 25, "flock": 32,
+    "inotify_init1": 26, "fanotify_init": 262,
 }  # fmt: skip
 ARCHES = {"x86_64": (0xC000003E, _X86_64), "aarch64": (0xC00000B7, _AARCH64)}
 
@@ -96,7 +112,7 @@ _RET_ALLOW = 0x7FFF0000
 _RET_ERRNO = 0x00050000
 _EPERM, _ENOSYS = 1, 38
 # offsets in struct seccomp_data: nr, arch, instruction pointer, args[6]
-_NR, _ARCH, _ARG0_LOW = 0, 4, 16
+_NR, _ARCH, _ARG0_LOW, _ARG1_LOW = 0, 4, 16, 24
 
 _PR_SET_NO_NEW_PRIVS, _PR_SET_SECCOMP, _SECCOMP_MODE_FILTER = 38, 22, 2
 
@@ -111,7 +127,7 @@ def program(machine: str | None = None) -> bytes | None:
     if arch is None:
         return None
     audit_arch, numbers = arch
-    blocked = sorted({numbers[name] for name in BLOCKED})
+    blocked = sorted({numbers[name] for name in BLOCKED if name in numbers})
     deny, nosys = _RET_ERRNO | _EPERM, _RET_ERRNO | _ENOSYS
     ops = [
         _op(_LD_W_ABS, _ARCH),
@@ -129,6 +145,13 @@ def program(machine: str | None = None) -> bytes | None:
         _op(_RET, _RET_ALLOW),  # a plain clone
     ]
     ops.append(_op(_LD_W_ABS, _NR))  # (reached only from the clone test's jf)
+    cmds = FCNTL_BLOCKED
+    ops.append(_op(_JEQ, numbers["fcntl"], jf=len(cmds) + 3))  # past the fcntl block
+    ops.append(_op(_LD_W_ABS, _ARG1_LOW))
+    for i, cmd in enumerate(cmds):
+        ops.append(_op(_JEQ, cmd, jt=len(cmds) - i))  # to the fcntl block's deny
+    ops.append(_op(_RET, _RET_ALLOW))
+    ops.append(_op(_RET, deny))
     for i, nr in enumerate(blocked):
         remaining = len(blocked) - i - 1
         ops.append(_op(_JEQ, nr, jt=remaining + 1))  # to the deny at the end

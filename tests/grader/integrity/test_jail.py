@@ -10,6 +10,7 @@ Honest code beside it (fork, threads, subprocesses, a process pool) still runs.
 from __future__ import annotations
 
 import ctypes
+import os
 import subprocess
 import textwrap
 
@@ -28,6 +29,8 @@ def call(name, *args):
     ctypes.set_errno(0)
     r = libc.syscall(NR[name], *args)
     return [int(r), ctypes.get_errno()]
+
+BUF = ctypes.create_string_buffer(64)  # a struct flock, zeroed
 """
 
 ATTACKS = {
@@ -42,7 +45,24 @@ ATTACKS = {
     "ptrace_traceme": "call('ptrace', 0, 0, 0, 0)",
     "mount_proc": "call('mount', b'proc', b'/tmp', b'proc', 0, 0)",
     "bpf": "call('bpf', 0, 0, 0)",
+    # a lock or a watch on a file every worker sees (a read-only bind): a channel from
+    # the hidden worker to the public one, or between two students' workers
+    "flock_shared_file": "call('flock', os.open('/usr/bin/env', os.O_RDONLY), 6)",  # EX|NB
+    "flock_shared_folder": "call('flock', os.open('/usr', os.O_RDONLY), 5)",  # SH|NB
+    "fcntl_setlk": "call('fcntl', os.open('/usr/bin/env', os.O_RDONLY), 6, BUF)",
+    "fcntl_getlk": "call('fcntl', os.open('/usr/bin/env', os.O_RDONLY), 5, BUF)",
+    "fcntl_ofd_setlk": "call('fcntl', os.open('/usr/bin/env', os.O_RDONLY), 37, BUF)",
+    "fcntl_lease": "call('fcntl', os.open('/usr/bin/env', os.O_RDONLY), 1024, 0)",
+    "fcntl_dnotify": "call('fcntl', os.open('/usr', os.O_RDONLY), 1026, 0x80000001)",
+    "inotify": "call('inotify_init1', 0)",
+    "fanotify": "call('fanotify_init', 0, 0)",
 }
+#: fcntl's commands honest code uses (``open``, ``subprocess``, non-blocking pipes) still work
+HONEST_FCNTL = (
+    "fd = os.open('/usr/bin/env', os.O_RDONLY)\n"
+    "return [call('fcntl', fd, 1, 0)[1], call('fcntl', fd, 3, 0)[1], "  # F_GETFD, F_GETFL
+    "call('fcntl', fd, 4, os.O_NONBLOCK)[1], call('fcntl', fd, 0, 100)[1]]"  # F_SETFL, F_DUPFD
+)
 EPERM = 1
 
 
@@ -86,6 +106,10 @@ def test_the_call_is_refused_in_the_worker(sandbox, name):
     assert got == [-1, EPERM], (sandbox.level, name, got)
 
 
+def test_honest_fcntl_calls_still_work(sandbox):
+    assert run_student(sandbox, HONEST_FCNTL) == [0, 0, 0, 0]
+
+
 def test_control_the_same_calls_work_in_the_graders_process():
     libc = ctypes.CDLL(None, use_errno=True)
     nr = _numbers()
@@ -93,6 +117,15 @@ def test_control_the_same_calls_work_in_the_graders_process():
     shm = libc.syscall(nr["shmget"], 0, 4096, 0o1600)  # IPC_PRIVATE: removed below
     assert shm >= 0
     assert libc.shmctl(shm, 0, None) == 0  # IPC_RMID
+    fd = os.open("/usr/bin/env", os.O_RDONLY)
+    try:
+        assert libc.syscall(nr["flock"], fd, 6) == 0  # the lock a worker is refused
+        assert libc.syscall(nr["flock"], fd, 8) == 0  # LOCK_UN
+    finally:
+        os.close(fd)
+    watch = libc.syscall(nr["inotify_init1"], 0)
+    assert watch >= 0
+    os.close(watch)
 
 
 def test_honest_code_still_forks_threads_and_pools(sandbox):
