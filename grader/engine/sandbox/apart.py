@@ -9,16 +9,32 @@ two share nothing writable: at the ``namespace`` level each has its own root,
 its own uid, and they run at the same time; at the ``uid`` level they share the
 machine's ``/tmp``, so they run one after the other as the same uid, with its files
 swept in between (:meth:`Sandbox._kill`); at the ``process`` level (no isolation
-claimed) they run at the same time.
+claimed) they run at the same time.  Two workers running at the same time could
+still talk through what the machine shares: file locks and watches on the read-only
+binds are refused by the seccomp filter, but the load they put on the CPUs and on
+memory, seen in their own speed and in ``/proc``'s global counters, is a slow
+channel from ``H`` to ``P``; ``RLGRADER_HIDDEN_AFTER_PUBLIC=1`` (:data:`SEQUENTIAL_ENV`)
+closes it by running them one after the other at every level, at about twice a
+notebook's wall time.
 """
 
 from __future__ import annotations
 
+import os
 import threading
 from typing import Any
 
 from grader.engine.sandbox.deadlines import run_session
 from grader.engine.sandbox.records import QuestionRun, SessionResult, WorkerStartError
+
+#: set to 1: the hidden share starts only once the public one has ended, at every level
+#: (no timing channel between the two: about twice the wall time of a notebook)
+SEQUENTIAL_ENV = "RLGRADER_HIDDEN_AFTER_PUBLIC"
+
+
+def one_after_the_other() -> bool:
+    return os.environ.get(SEQUENTIAL_ENV, "0") == "1"
+
 
 #: how long the public worker's thread waits for the hidden one after an interruption
 JOIN_SECONDS = 30.0
@@ -107,9 +123,10 @@ def run_apart(
     module docstring for what they share at each level); ``(P, H)``."""
     if not hidden:
         return run_share(sandbox, statements, public, time_limits, seed, None), SessionResult({})
-    if sandbox.level == "uid":  # one after the other: /tmp is the machine's
+    if sandbox.level == "uid" or one_after_the_other():  # see the module docstring
         p = run_share(sandbox, statements, public, time_limits, seed, None)
-        return p, run_share(sandbox, statements, hidden, time_limits, seed, None)
+        uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
+        return p, run_share(sandbox, statements, hidden, time_limits, seed, uid)
     uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
     box: dict[str, Any] = {}
     share = Share()
