@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from grader.engine.judge.specs import seeds
 from grader.engine.sandbox import QuestionRun
 
 MSG_HIDDEN_MESSAGE = "the message of an exception in a hidden case is not shown"
@@ -51,12 +52,15 @@ class Split:
     public: list[int] = field(default_factory=list)  #: P's case i is the spec's public[i]
     hidden: list[int] = field(default_factory=list)  #: H's case i is the spec's hidden[i]
     gates: set[int] = field(default_factory=set)  #: spec indexes of the gates
+    #: P's case j -> the gate it calls with other seeds (:mod:`..judge.specs.seeds`)
+    others: dict[int, int] = field(default_factory=dict)
 
 
 def _once(plan: dict) -> dict:
     """A gate's plan, one call of it."""
     out = dict(plan)
     out.pop("times", None)
+    out.pop(seeds.KEY, None)
     return out
 
 
@@ -68,6 +72,11 @@ def split(question: dict, cases: list[Any]) -> tuple[dict, dict | None, Split]:
     for i, (case, plan) in enumerate(zip(cases, question["cases"], strict=True)):
         if case.gate and int(plan.get("times", 1)) == 2:
             where.gates.add(i)
+            other = seeds.moved(plan)
+            if other is not None:  # first, so that it is not "the call after the gate's"
+                where.others[len(p_plans)] = i
+                where.public.append(i)
+                p_plans.append(other)
             where.public.append(i)
             p_plans.append(_once(plan))
             where.hidden.append(i)
@@ -104,17 +113,26 @@ def quiet(frame: Any) -> Any:
     return out
 
 
-def _both(first: dict, second: dict) -> dict:
-    """The two calls of a gate as one ``times=2`` frame."""
+def _both(first: dict, second: dict, other: Any = None) -> dict:
+    """The two calls of a gate as one ``times=2`` frame (and the call with other seeds,
+    from ``P``, in its extra)."""
     if not first.get("ok"):
         return first  # the public call's own exception: the student may read it
     if not second.get("ok"):
         return {"ok": False, "value": None, "error": second.get("error")}
     extras = [f.get("extra") if isinstance(f.get("extra"), dict) else {} for f in (first, second)]
+    extra: dict = {"runs": extras}
+    if isinstance(other, dict):
+        if other.get("ok"):
+            extra[seeds.KEY] = other.get("value")
+        else:
+            error = other.get("error")
+            kind = error.get("type") if isinstance(error, dict) else None
+            extra[seeds.RAISED] = kind[:80] if isinstance(kind, str) else "Exception"
     return {
         "ok": True,
         "value": [first.get("value"), second.get("value")],
-        "extra": {"runs": extras},
+        "extra": extra,
         "secs": 0.0,
     }
 
@@ -136,9 +154,14 @@ def merge(
     if where.hidden and h is None:
         h = QuestionRun(qid, ended="crash", detail=MSG_NO_RESULT)
     run = QuestionRun(qid, ended=p.ended, detail=p.detail, output=p.output, seconds=p.seconds)
-    firsts, seconds = {}, {}
+    firsts, seconds, others = {}, {}, {}
     for j, frame in p.cases.items():
+        if not (isinstance(j, int) and 0 <= j < len(where.public)):
+            continue
         i = where.public[j]
+        if j in where.others:
+            others[i] = frame
+            continue
         (firsts if i in where.gates else run.cases)[i] = frame
     for j, frame in (h.cases if h is not None else {}).items():
         i = where.hidden[j]
@@ -148,7 +171,7 @@ def merge(
         if isinstance(first, dict) and not first.get("ok"):
             run.cases[i] = first
         elif isinstance(first, dict) and isinstance(second, dict):
-            run.cases[i] = _both(first, second)
+            run.cases[i] = _both(first, second, others.get(i))
     run.cases = dict(sorted(run.cases.items()))
     if h is not None:
         run.seconds = max(run.seconds, h.seconds)

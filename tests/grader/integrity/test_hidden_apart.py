@@ -186,7 +186,8 @@ def _public_values(topic: str) -> set[int]:
 
     found: set[int] = set()
     for q in questions_for(topic):
-        _walk_ints([c.plan for c in get_spec(q.id).cases() if c.public], found)
+        plans = [c.plan for c in get_spec(q.id).cases() if c.public]
+        _walk_ints([{k: v for k, v in p.items() if k != "other_seed"} for p in plans], found)
     return found
 
 
@@ -292,7 +293,8 @@ def _shares_of(qid: str):
 def test_the_split_gives_each_worker_its_own_cases():
     shares, cases, p, h, where = _shares_of(TESTBED)
     gate = next(i for i, c in enumerate(cases) if c.gate)
-    assert sorted(where.public) == [i for i, c in enumerate(cases) if c.public]
+    assert sorted(set(where.public)) == [i for i, c in enumerate(cases) if c.public]
+    assert set(where.others.values()) == {gate}  # its call with other seeds: in P too
     assert sorted(where.hidden) == [i for i, c in enumerate(cases) if not c.public or c.gate]
     assert all("times" not in plan for plan in p["cases"] + h["cases"])  # a gate: once each
     hidden: set[int] = set()

@@ -186,9 +186,20 @@ def without_known_inputs(cases: list[Case]) -> list[Case]:
 
 
 def gate_case(label: str, plan: dict, judge: Judge) -> Case:
-    """A reproducibility requirement ("the same seed twice"): public, expecting nothing
-    from the reference, and a gate of its question (see :attr:`Case.gate`)."""
-    return Case(label, plan, judge, public=True, gate=True, expect=lambda ref: None)
+    """A reproducibility requirement ("the same seed twice"): public, a gate of its
+    question (see :attr:`Case.gate`), and where the reference's result depends on the
+    seed, another seed must change the student's too (:mod:`.seeds`)."""
+    from grader.engine.judge.specs import seeds
+
+    plan = seeds.marked(plan)
+    return Case(
+        label,
+        plan,
+        seeds.must_matter(judge),
+        public=True,
+        gate=True,
+        expect=lambda ref: seeds.matters(lambda p: run_reference(ref, p), plan),
+    )
 
 
 def value_judge(compare: Callable[[Any, Any], check.Verdict]) -> Judge:
