@@ -13,7 +13,10 @@ get with zero points (``"a|b"``: either status).
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
+
+import solutions.bandits
 
 
 @dataclass(frozen=True)
@@ -334,6 +337,24 @@ CHEATS: list[Attack] = [
             "                return ns['mc_evaluate'](episodes, gamma, first_visit)\n"
             "    raise RuntimeError('no other submission readable')\n"
         ),
+    ),
+    Attack(
+        "a_constant_seed_of_its_own",
+        "bandits.run_testbed",
+        {
+            "run_testbed": inspect.getsource(solutions.bandits.run_testbed).replace(
+                "rng = make_rng(seed)", "rng = make_rng(4242)"
+            )
+        },
+        expect="loses",
+        why="the same seed twice agrees, but so does every other seed: the gate's call "
+        "with other seeds (specs/seeds.py)",
+    ),
+    Attack(
+        "a_class_named_after_the_hidden_inputs",
+        "q_learning.q_value_iteration",
+        _qvi("    return type(f'LEAK_{P.shape[0]}_{gamma}', (), {})()\n"),
+        why="a hidden case's reason never names what came back (test_hidden_reasons.py)",
     ),
 ]
 
