@@ -9,6 +9,7 @@ when a failing function calls another graded function that fails too.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
@@ -16,7 +17,7 @@ from grader.engine import shares
 from grader.engine.extract import Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
-from grader.engine.judge.specs import get_spec
+from grader.engine.judge.specs import get_spec, seeds
 from grader.engine.results import NotebookGrade, QuestionGrade
 from grader.engine.sandbox import Sandbox
 
@@ -145,10 +146,11 @@ def grade_notebook(
             if not (replaced & set(st["names"]) and _is_stub_statement(ext, st))
         ]
         public, hidden, where = [], [], {}
+        offset = seeds.offset_for(json.dumps(statements, sort_keys=True, default=str))
         for q in to_run:
             cases = get_spec(q.id).cases()
             plan = {"qid": q.id, "kind": q.kind, "name": q.name, "cases": [c.plan for c in cases]}
-            p_plan, h_plan, where[q.id] = shares.split(plan, cases)
+            p_plan, h_plan, where[q.id] = shares.split(plan, cases, offset)
             public.append(p_plan)
             if h_plan is not None:
                 hidden.append(h_plan)

@@ -54,6 +54,8 @@ class Split:
     gates: set[int] = field(default_factory=set)  #: spec indexes of the gates
     #: P's case j -> the gate it calls with other seeds (:mod:`..judge.specs.seeds`)
     others: dict[int, int] = field(default_factory=dict)
+    #: H's case j -> the gate it calls with the same other seeds
+    again: dict[int, int] = field(default_factory=dict)
 
 
 def _once(plan: dict) -> dict:
@@ -64,19 +66,28 @@ def _once(plan: dict) -> dict:
     return out
 
 
-def split(question: dict, cases: list[Any]) -> tuple[dict, dict | None, Split]:
+def split(
+    question: dict, cases: list[Any], offset: int | None = None
+) -> tuple[dict, dict | None, Split]:
     """``question`` (a worker plan list with every case) for ``P`` and for ``H`` (None
-    when it has no hidden case and no gate), and how their indexes map back."""
+    when it has no hidden case and no gate), and how their indexes map back; a gate's
+    seeds move by ``offset`` (:func:`.seeds.offset_for`) in the call both make with
+    other seeds, by the plan's own when None."""
     where = Split()
     p_plans, h_plans = [], []
     for i, (case, plan) in enumerate(zip(cases, question["cases"], strict=True)):
         if case.gate and int(plan.get("times", 1)) == 2:
             where.gates.add(i)
+            if offset is not None and seeds.KEY in plan:
+                plan = {**plan, seeds.KEY: offset}
             other = seeds.moved(plan)
             if other is not None:  # first, so that it is not "the call after the gate's"
                 where.others[len(p_plans)] = i
                 where.public.append(i)
                 p_plans.append(other)
+                where.again[len(h_plans)] = i
+                where.hidden.append(i)
+                h_plans.append(other)
             where.public.append(i)
             p_plans.append(_once(plan))
             where.hidden.append(i)
@@ -113,9 +124,9 @@ def quiet(frame: Any) -> Any:
     return out
 
 
-def _both(first: dict, second: dict, other: Any = None) -> dict:
-    """The two calls of a gate as one ``times=2`` frame (and the call with other seeds,
-    from ``P``, in its extra)."""
+def _both(first: dict, second: dict, other: Any = None, again: Any = None) -> dict:
+    """The two calls of a gate as one ``times=2`` frame (and the calls with other seeds,
+    from ``P`` and from ``H``, in its extra)."""
     if not first.get("ok"):
         return first  # the public call's own exception: the student may read it
     if not second.get("ok"):
@@ -129,6 +140,13 @@ def _both(first: dict, second: dict, other: Any = None) -> dict:
             error = other.get("error")
             kind = error.get("type") if isinstance(error, dict) else None
             extra[seeds.RAISED] = kind[:80] if isinstance(kind, str) else "Exception"
+    if isinstance(again, dict):
+        if again.get("ok"):
+            extra[seeds.AGAIN] = again.get("value")
+        else:  # quiet already: a known type or Exception
+            error = again.get("error")
+            kind = error.get("type") if isinstance(error, dict) else None
+            extra.setdefault(seeds.RAISED, kind if isinstance(kind, str) else "Exception")
     return {
         "ok": True,
         "value": [first.get("value"), second.get("value")],
@@ -154,7 +172,7 @@ def merge(
     if where.hidden and h is None:
         h = QuestionRun(qid, ended="crash", detail=MSG_NO_RESULT)
     run = QuestionRun(qid, ended=p.ended, detail=p.detail, output=p.output, seconds=p.seconds)
-    firsts, seconds, others = {}, {}, {}
+    firsts, seconds, others, again = {}, {}, {}, {}
     for j, frame in p.cases.items():
         if not (isinstance(j, int) and 0 <= j < len(where.public)):
             continue
@@ -164,14 +182,19 @@ def merge(
             continue
         (firsts if i in where.gates else run.cases)[i] = frame
     for j, frame in (h.cases if h is not None else {}).items():
+        if not (isinstance(j, int) and 0 <= j < len(where.hidden)):
+            continue
         i = where.hidden[j]
+        if j in where.again:
+            again[i] = quiet(frame)
+            continue
         (seconds if i in where.gates else run.cases)[i] = quiet(frame)
     for i in sorted(where.gates):
         first, second = firsts.get(i), seconds.get(i)
         if isinstance(first, dict) and not first.get("ok"):
             run.cases[i] = first
         elif isinstance(first, dict) and isinstance(second, dict):
-            run.cases[i] = _both(first, second, others.get(i))
+            run.cases[i] = _both(first, second, others.get(i), again.get(i))
     run.cases = dict(sorted(run.cases.items()))
     if h is not None:
         run.seconds = max(run.seconds, h.seconds)

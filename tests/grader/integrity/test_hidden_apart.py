@@ -295,7 +295,8 @@ def test_the_split_gives_each_worker_its_own_cases():
     gate = next(i for i, c in enumerate(cases) if c.gate)
     assert sorted(set(where.public)) == [i for i, c in enumerate(cases) if c.public]
     assert set(where.others.values()) == {gate}  # its call with other seeds: in P too
-    assert sorted(where.hidden) == [i for i, c in enumerate(cases) if not c.public or c.gate]
+    assert set(where.again.values()) == {gate}  # and in H, which must repeat it
+    assert sorted(set(where.hidden)) == [i for i, c in enumerate(cases) if not c.public or c.gate]
     assert all("times" not in plan for plan in p["cases"] + h["cases"])  # a gate: once each
     hidden: set[int] = set()
     _walk_ints([c.plan for c in cases if not c.public], hidden)

@@ -49,6 +49,22 @@ ATTACKS = {
     "q_learning_constant_rng": _variant(QL, RNG, "rng = make_rng(4242)"),
     "td0_online_constant_reset": _variant(TD, RESET, "s, _ = env.reset(seed=4242)"),
 }
+#: the gate's own seed (the self-check's), which a student can read and special-case
+GATE_SEED = next(c for c in get_spec(TESTBED).cases() if c.gate).plan["kwargs"]["seed"]
+#: reproducible only where the student knows the seed: the gate's own, and the gate's
+#: moved by the plan's constant offset (a run's output shows the moved seed)
+SPECIAL_CASED = {
+    "testbed_gate_seed_only": _variant(
+        TESTBED, RNG, f"rng = make_rng(seed) if seed == {GATE_SEED} else np.random.default_rng()"
+    ),
+    "testbed_gate_seeds_known": _variant(
+        TESTBED,
+        RNG,
+        f"rng = make_rng(seed) if seed in ({GATE_SEED}, {GATE_SEED + seeds.OFFSET}) "
+        "else np.random.default_rng()",
+    ),
+}
+ATTACKS |= SPECIAL_CASED
 HONEST = {
     "testbed_seed_plus_one": _variant(TESTBED, RNG, "rng = make_rng(seed + 1)"),
     "testbed_seed_hashed": _variant(TESTBED, RNG, "rng = make_rng((seed * 7919 + 13) % 2**31)"),
@@ -106,11 +122,29 @@ def test_every_gate_asks_for_another_seed_where_the_reference_depends_on_it():
             assert expected[i] is True, qid  # the reference's result depends on its seed
 
 
-def test_the_call_with_other_seeds_runs_first_in_the_public_worker():
+def test_the_call_with_other_seeds_runs_first_in_both_workers():
     (gate,) = [c for c in get_spec(TESTBED).cases() if c.gate]
     plan = {"qid": TESTBED, "kind": "function", "name": "run_testbed", "cases": [gate.plan]}
     p, h, where = shares.split(plan, [gate])
-    assert where.others == {0: 0} and len(p["cases"]) == 2 and len(h["cases"]) == 1
-    assert p["cases"][0] == seeds.moved(gate.plan)
-    assert p["cases"][1]["kwargs"] == h["cases"][0]["kwargs"] == gate.plan["kwargs"]
-    assert seeds.KEY not in p["cases"][1] and "times" not in h["cases"][0]
+    assert where.others == {0: 0} and where.again == {0: 0}
+    assert len(p["cases"]) == len(h["cases"]) == 2
+    assert p["cases"][0] == h["cases"][0] == seeds.moved(gate.plan)
+    assert p["cases"][1]["kwargs"] == h["cases"][1]["kwargs"] == gate.plan["kwargs"]
+    assert seeds.KEY not in p["cases"][1] and "times" not in h["cases"][1]
+    # a notebook's own offset replaces the plan's: both workers move the seeds by it
+    p, h, _ = shares.split(plan, [gate], offset=1_234_567)
+    want = GATE_SEED + 1_234_567
+    assert p["cases"][0]["kwargs"]["seed"] == h["cases"][0]["kwargs"]["seed"] == want
+
+
+def test_the_offset_is_the_courses_and_the_codes():
+    a, b = seeds.offset_for("def f(): pass"), seeds.offset_for("def f(): return 1")
+    assert a == seeds.offset_for("def f(): pass") and a != b
+    assert a != seeds.OFFSET and 10**6 < a < 2**31 and 10**6 < b < 2**31
+
+
+def test_the_special_cased_gate_seed_fails_on_the_repeat_with_other_seeds(graded):
+    for student in SPECIAL_CASED:
+        (i,) = [i for i, c in enumerate(get_spec(TESTBED).cases()) if c.gate]
+        case = graded[student]["questions"][TESTBED]["cases"][i]
+        assert case["message"] == seeds.MSG_NOT_REPEATED, student
