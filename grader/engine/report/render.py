@@ -45,7 +45,8 @@ def _env(kind: str) -> jinja2.Environment:
         undefined=jinja2.StrictUndefined,
         finalize=FINALIZE[kind],
     )
-    env.filters.update(code=text.md_code, fence=text.md_block)
+    # ``laid_out``: a macro's Markdown, whose values its own expressions escaped already
+    env.filters.update(code=text.md_code, fence=text.md_block, laid_out=text.Safe)
     return env
 
 

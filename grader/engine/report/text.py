@@ -38,7 +38,8 @@ _ANSI = re.compile(r"\x1b(?:\[[0-?]*[ -/]*[@-~]|\][^\x07\x1b]*(?:\x07|\x1b\\)?|[
 #: what a spreadsheet reads as the start of a formula
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
 #: a line that starts a Markdown block: heading, quote, list, fence, table, setext, HTML
-_BLOCK_START = re.compile(r"^(?:[#>*+=|~:-]|\d+(?=[.)]))")
+#: (digits only with the dot or parenthesis and the space of a list item: ``0.5`` is text)
+_BLOCK_START = re.compile(r"^(?:[#>*+=|~:-]|\d+(?=[.)](?:\s|$)))")
 #: characters escaped in Markdown text (HTML, code spans, the escape itself, table cells)
 _MD_ESCAPES = {"\\": "\\\\", "`": "\\`", "|": "\\|", "&": "&amp;", "<": "&lt;", ">": "&gt;"}
 _MD_CHAR = re.compile("|".join(re.escape(c) for c in _MD_ESCAPES))

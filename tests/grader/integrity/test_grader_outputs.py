@@ -396,3 +396,52 @@ def test_summary_and_terminal_hold_no_control_characters(graded, capsys):
     printed = capsys.readouterr()
     for body in (printed.out, printed.err, (out / "summary.txt").read_text(encoding="utf-8")):
         assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]", body)
+
+
+def _feedback_with(case_text: str) -> str:
+    from grader.engine.report.model import CaseView, Feedback, QuestionView
+    from grader.engine.report.render import feedback_markdown
+
+    case = CaseView(
+        mark="FAIL",
+        css="failed",
+        label=case_text,
+        passed=False,
+        message=case_text,
+        expected="{'B': 0.4}",
+        got=case_text,
+        parts=[],
+        hint="copy V first",
+    )
+    q = QuestionView(
+        qid="td_learning.td0_update",
+        points="0.8946",
+        max_points="2",
+        status="partial",
+        status_text="partly correct",
+        summary="one TD(0) update",
+        message=case_text,
+        time_limit="10",
+        cases=[case],
+        output="",
+    )
+    return feedback_markdown(Feedback("ben", "50.3613", "56", [q]), {})
+
+
+def test_the_feedbacks_own_layout_survives_the_escaping():
+    # control: the grader's own list, sub-items and code spans stay Markdown, and
+    # numbers with a decimal point are not escaped as if they began a list
+    md = _feedback_with("V['B']: expected 0.4, got 0.5")
+    assert "\n- **FAIL** V['B']: expected 0.4, got 0.5 -- V['B']" in md
+    assert "\n    - expected: `{'B': 0.4}`\n" in md and "\n    - hint: copy V first\n" in md
+    assert "**Total: 50.3613 / 56 points**" in md and "| 0.8946 / 2 |" in md
+
+
+@pytest.mark.parametrize("value", STRUCTURE)
+def test_student_text_in_a_case_line_opens_no_block_of_its_own(value):
+    md = _feedback_with(value)
+    html = _rendered(md[md.index("## td_learning.td0_update") :])  # the question's section
+    assert html.count("<h2>") == 1 and not re.search(r"<h[13-6]\b", html), html
+    assert not re.search(r"<(blockquote|pre|script|b|table|ol|hr)\b", html), html
+    # one case: one item with its three sub-items (expected, got, hint), nothing else
+    assert html.count("<li>") == 4 and html.count("<ul>") == 2, html
