@@ -21,7 +21,7 @@ import nbformat
 
 from assignments.questions import NOTEBOOKS, TOPICS, questions_for
 from grader.engine.intake.layouts import strip_attempt
-from grader.engine.intake.read import NotebookFile, Submission
+from grader.engine.intake.read import NotebookFile, Submission, encodable
 
 MSG_NOT_UTF8 = "{file} is not a text file, so not a notebook; submit the .ipynb file Jupyter saves"
 MSG_MISSING = (
@@ -143,7 +143,7 @@ def _well_typed(nb: dict, notes: list[str] | None = None) -> dict:
         source = cell.get("source", "")
         if isinstance(source, list):
             source = "".join(s for s in source if isinstance(s, str))
-        cell["source"] = _encodable(source) if isinstance(source, str) else ""
+        cell["source"] = encodable(source) if isinstance(source, str) else ""
         if not isinstance(cell.get("cell_type"), str):
             cell["cell_type"] = "raw"
         if cell["cell_type"] == "code":
@@ -172,16 +172,6 @@ def _well_typed(nb: dict, notes: list[str] | None = None) -> dict:
     if notes:
         nb[NOTES_KEY] = notes
     return nb
-
-
-def _encodable(text: str) -> str:
-    """``text`` with its lone surrogates (``"\\udce9"`` in the JSON: no editor writes
-    them, and no UTF-8 file can hold them) replaced by ``?``."""
-    try:
-        text.encode("utf-8")
-        return text
-    except UnicodeEncodeError:
-        return text.encode("utf-8", "replace").decode("utf-8")
 
 
 # ------------------------------------------------------------------------ matching

@@ -110,11 +110,20 @@ class Submission:
         return h.hexdigest()
 
 
+def encodable(text: str) -> str:
+    """``text`` with its lone surrogates (``"\\udce9"`` in the JSON: no editor writes
+    them, and no UTF-8 file can hold them) replaced by ``?``."""
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "replace").decode("utf-8")
+
+
 def printable(name: str) -> str:
     """A file name from a submission as one printable line: control characters (a
     newline, an ANSI escape) and lone surrogates become ``?``."""
-    name = name.encode("utf-8", "replace").decode("utf-8")
-    return re.sub(r"[\x00-\x1f\x7f-\x9f]", "?", name)
+    return re.sub(r"[\x00-\x1f\x7f-\x9f]", "?", encodable(name))
 
 
 def safe_student_id(name: str) -> str:
