@@ -92,8 +92,10 @@ def test_layout_names_parse_and_reject():
     assert moodle_folder("José García-Núñez") is None
     assert attempt_number("01_bandits (2).ipynb") == 2 and attempt_number("01_bandits.ipynb") == 0
     meta = gradescope_metadata(GRADESCOPE_YML)
-    assert meta["submission_9001"]["name"] == "Zoë Brontë"
-    assert meta["submission_9002"]["sid"] == "1002"  # the first submitter, not the partner
+    assert [m["name"] for m in meta["submission_9001"].submitters] == ["Zoë Brontë"]
+    # a group: every submitter, each with their own id
+    assert [m["sid"] for m in meta["submission_9002"].submitters] == ["1002", "1003"]
+    assert meta["submission_9002"].created_at == "2026-12-01 11:00:00.000000000 -08:00"
 
 
 # ----------------------------------------------------------------------- canvas
@@ -154,8 +156,10 @@ def test_gradescope_export(tmp_path):
     }
     (root / "assignment_77_export.zip").write_bytes(zip_bytes(files))
     subs = by_id(intake.discover_class(root))
-    assert sorted(subs) == ["Ann_Lee_1002", "Zoë_Brontë_1001"]
+    # the group of two: each member under their own id, with the group's files
+    assert sorted(subs) == ["Ann_Lee_1002", "Partner_Person_1003", "Zoë_Brontë_1001"]
     assert subs["Zoë_Brontë_1001"].display_name == "Zoë Brontë"
+    assert subs["Partner_Person_1003"].files[0].data == subs["Ann_Lee_1002"].files[0].data
     # unzipped: the same people
     write(tmp_path / "loose", {k.split("/", 1)[1]: v for k, v in files.items()})
     assert sorted(by_id(intake.discover_class(tmp_path / "loose"))) == sorted(subs)

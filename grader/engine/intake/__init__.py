@@ -18,7 +18,6 @@ makes that topic's questions ``not_gradable`` with a message saying what to do.
 """
 
 from grader.engine.intake.collect import (
-    MSG_LOOSE,
     MSG_OUT_INSIDE,
     MSG_SUBS_INSIDE,
     ClassIntake,
@@ -38,6 +37,7 @@ from grader.engine.intake.match import (
     match_topics,
     parse_notebook,
 )
+from grader.engine.intake.people import MSG_LOOSE
 from grader.engine.intake.read import (
     MAX_DEPTH,
     MAX_NOTEBOOK_BYTES,

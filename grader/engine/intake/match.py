@@ -49,6 +49,10 @@ NOTE_DUPLICATE = (
     "also found {other} for {topic}; graded {chosen} (the latest attempt: by attempt number, "
     "then modification time), {other} was ignored"
 )
+NOTE_LATEST_UNREADABLE = (
+    "your latest upload for {topic}, {latest}, could not be read ({problem}); graded "
+    "{chosen}, an earlier upload, instead: upload a readable notebook again"
+)
 NOTE_RENAMED = "{file} was recognised as the {topic} notebook ({how})"
 
 
@@ -263,8 +267,18 @@ def match_topics(sub: Submission) -> dict[str, TopicNotebook]:
             out[topic] = TopicNotebook(topic, None, None, MSG_MISSING.format(filename=filename))
             continue
         (key, f, nb, problem, how), others = cands[0], cands[1:]
+        # a later upload that cannot be read is said so, never passed over in silence
+        newer = [o for o in others if o[2] is None and o[0][1:3] < key[1:3]]
         notes = [
-            NOTE_DUPLICATE.format(other=o[1].name, topic=filename, chosen=f.name) for o in others
+            NOTE_LATEST_UNREADABLE.format(
+                topic=filename, latest=o[1].name, problem=o[3] or "unreadable", chosen=f.name
+            )
+            for o in newer[:1]
+        ]
+        notes += [
+            NOTE_DUPLICATE.format(other=o[1].name, topic=filename, chosen=f.name)
+            for o in others
+            if not newer or o is not newer[0]
         ]
         if strip_attempt(Path(f.name).name) != filename and nb is not None:
             notes.insert(0, NOTE_RENAMED.format(file=f.name, topic=topic, how=how))

@@ -14,7 +14,6 @@ import os
 import re
 import stat
 import struct
-import time
 import unicodedata
 import zipfile
 from dataclasses import dataclass, field
@@ -79,7 +78,7 @@ class NotebookFile:
     data: bytes | None = None
     problem: str | None = None
     attempt: int = 0  #: the LMS's attempt number (Canvas ``-1``, ``-2``; a copy's `` (1)``)
-    mtime: float = 0.0  #: modification time (the zip member's date for zipped files)
+    mtime: float = 0.0  #: modification time on disk (0 for a zip's member: its date never counts)
 
 
 @dataclass
@@ -170,12 +169,12 @@ def read_folder(path: Path, student: str) -> Submission:
                 continue
             used = sum(len(f.data or b"") for f in sub.files)
             if used >= MAX_STUDENT_BYTES or len(sub.files) >= MAX_NOTEBOOKS:
-                sub.notes.append(_full(name))
+                sub.notes.append(full_note(name))
                 return sub
             if lower.endswith(".zip"):
                 archives += st.st_size
                 if archives > 2 * MAX_STUDENT_BYTES:
-                    sub.notes.append(_full(name))
+                    sub.notes.append(full_note(name))
                     return sub
                 inner = read_zip_bytes(
                     _read_capped(full, MAX_ZIP_TOTAL_BYTES) or b"",
@@ -190,7 +189,7 @@ def read_folder(path: Path, student: str) -> Submission:
                 sub.notes += inner.notes + ([inner.problem] if inner.problem else [])
                 continue
             if st.st_size > MAX_STUDENT_BYTES - used:
-                sub.notes.append(_full(name))
+                sub.notes.append(full_note(name))
                 return sub
             if st.st_size > MAX_NOTEBOOK_BYTES:
                 sub.files.append(
@@ -215,7 +214,8 @@ def read_folder(path: Path, student: str) -> Submission:
     return sub
 
 
-def _full(name: str) -> str:
+def full_note(name: str) -> str:
+    """The note that a person's files stop at ``name`` (:data:`MSG_STUDENT_FULL`)."""
     return MSG_STUDENT_FULL.format(
         file=name, limit=MAX_STUDENT_BYTES // 1024**2, count=MAX_NOTEBOOKS
     )
@@ -363,16 +363,9 @@ def read_zip_bytes(
             sub.problem = MSG_BAD_ZIP.format(file=name, detail="too much data")
             return sub
         if total > max_bytes:  # the student's folder is full: keep what fitted
-            sub.problem = _full(f"{name}:{rel}")
+            sub.problem = full_note(f"{name}:{rel}")
             return sub
-        sub.files.append(
-            NotebookFile(rel, content, attempt=attempt_number(parts[-1]), mtime=_zip_time(info))
-        )
+        # no time: a zip member's date is whatever the zip's maker said (Canvas stamps
+        # every member with the time the zip was made; a student's zip, any date)
+        sub.files.append(NotebookFile(rel, content, attempt=attempt_number(parts[-1])))
     return sub
-
-
-def _zip_time(info: zipfile.ZipInfo) -> float:
-    try:
-        return time.mktime((*info.date_time, 0, 0, -1))
-    except (OverflowError, ValueError):
-        return 0.0
