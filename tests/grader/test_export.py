@@ -13,7 +13,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 
+import pytest
 from conftest import done_bytes as done
 from conftest import stub_bytes as stub
 from conftest import write_files as write
@@ -25,7 +27,7 @@ ONLY = ["--only", "bandits.greedy_probability"]
 
 
 def canvas_import(text: str) -> tuple[list[str], dict[str, dict[str, str]]]:
-    """Canvas's rules: the five identity columns, then assignments; rows keyed on ID."""
+    """Canvas's rules, plain file: the five identity columns, then assignments; rows keyed on ID."""
     rows = list(csv.DictReader(io.StringIO(text)))
     header = list(rows[0]) if rows else []
     assert header[:5] == export.CANVAS_COLUMNS
@@ -43,54 +45,238 @@ def moodle_import(text: str) -> dict[str, dict[str, str]]:
     return out
 
 
-def test_canvas_round_trip_with_a_roster(tmp_path, capsys):
-    subs = write(
-        tmp_path / "subs",
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    """A Canvas class and a Moodle class, graded once (one question) for every test here."""
+    root = tmp_path_factory.mktemp("export")
+    canvas = write(
+        root / "canvas",
         {
             "smithjohn_12345_67890_01_bandits.ipynb": done(),
             "garcíanúñezjosé_33333_67893_01_bandits.ipynb": stub(),
         },
     )
-    out = tmp_path / "out"
-    assert cli_main(["grade", str(subs), "--out", str(out), "--quiet", *ONLY]) == 0
-    roster = tmp_path / "roster.csv"
-    roster.write_text(
-        "Student,ID,SIS User ID,SIS Login ID,Section,Old quiz (11)\n"
-        "    Points Possible,,,,,10\n"
-        '"Smith, John",12345,S1,jsmith,Sec A,3\n'
-        '"García Núñez, José",33333,S3,jgarcia,Sec A,4\n'
-        '"Nobody, Ann",44444,S4,anobody,Sec B,5\n',
-        encoding="utf-8",
-    )
-    target = tmp_path / "canvas.csv"
-    status = cli_main(
-        ["export", str(out), "--to", "canvas", "--roster", str(roster), "--out", str(target)]
-    )
-    assert status == 0
-    assignments, rows = canvas_import(target.read_text(encoding="utf-8"))
-    assert assignments == ["RL assignment"]  # one column, not 38 questions and a total
-    assert set(rows) == {"12345", "33333", "44444"}
-    book = json.loads((out / "gradebook.json").read_text())
-    total = book["students"]["smithjohn_12345"]["total"]
-    assert float(rows["12345"]["RL assignment"]) == round(total, 2)
-    assert float(rows["12345"]["RL assignment"]) > 0
-    assert rows["33333"]["RL assignment"] == "0"
-    assert rows["12345"]["SIS Login ID"] == "jsmith" and rows["12345"]["Section"] == "Sec A"
-    assert rows["44444"]["RL assignment"] == "0"  # handed in nothing: 0, never missing
-    assert f"Nobody, Ann: {export.NOTE_NO_SUBMISSION}" in capsys.readouterr().err
-
-
-def test_moodle_round_trip_and_missing_ids_fail(tmp_path, capsys):
-    subs = write(
-        tmp_path / "subs",
+    assert cli_main(["grade", str(canvas), "--out", str(root / "c-out"), "--quiet", *ONLY]) == 0
+    moodle = write(
+        root / "moodle",
         {
-            "José García-Núñez_345678_assignsubmission_file_/01_bandits.ipynb": done(),
-            "José García-Núñez_345678_assignsubmission_onlinetext_/onlinetext.html": b"x",
-            "Ann Lee_111111_assignsubmission_file_/01_bandits.ipynb": stub(),
+            "José García-Núñez_345678_assignsubmission_file/01_bandits.ipynb": done(),
+            "José García-Núñez_345678_assignsubmission_onlinetext/onlinetext.html": b"x",
+            "Ann Lee_111111_assignsubmission_file/01_bandits.ipynb": stub(),
         },
     )
-    out = tmp_path / "out"
-    assert cli_main(["grade", str(subs), "--out", str(out), "--quiet", *ONLY]) == 0
+    assert cli_main(["grade", str(moodle), "--out", str(root / "m-out"), "--quiet", *ONLY]) == 0
+    return root
+
+
+def _run(out, lms, roster, *extra) -> tuple[int, str]:
+    target = roster.with_name(roster.stem + ".import.csv")
+    argv = ["export", str(out), "--to", lms, "--roster", str(roster), "--out", str(target), *extra]
+    status = cli_main(argv)
+    return status, target.read_bytes().decode("utf-8") if target.exists() else ""
+
+
+def _final(out, student) -> float:
+    return json.loads((out / "gradebook.json").read_text())["students"][student]["final"]
+
+
+CANVAS_ROSTERS = {  # what Canvas's gradebook_exporter.rb writes, option by option
+    "plain": (
+        "Student,ID,SIS User ID,SIS Login ID,Section,Old quiz (11),RL kit (777),Current Score\n"
+        "    Points Possible,,,,,10,1,(read only)\n"
+        '"Smith, John",12345,S1,jsmith,Sec A,-,,50\n'
+        '"García Núñez, José",33333,S3,jgarcia,Sec A,4,,40\n'
+        '"Nobody, Ann",44444,S4,anobody,Sec B,5,,0\n'
+    ),
+    "semicolon-bom-comma": (
+        "\ufeffStudent;ID;SIS User ID;SIS Login ID;Section;Old quiz (11);RL kit (777)\r\n"
+        "    Points Possible;;;;;10,00;1,00\r\n"
+        "Smith, John;12345;S1;jsmith;Sec A;-;\r\n"
+        "García Núñez, José;33333;S3;jgarcia;Sec A;4,50;\r\n"
+        "Nobody, Ann;44444;S4;anobody;Sec B;5,00;\r\n"
+    ),
+    "last-first": (
+        "LastName,FirstName,ID,SIS Login ID,Section,Old quiz (11),RL kit (777)\n"
+        ",,,,,Manual Posting,\n"
+        "    Points Possible,,,,,10,1\n"
+        "Smith,John,12345,jsmith,Sec A,=1+1,\n"
+        "García Núñez,José,33333,jgarcia,Sec A,4,\n"
+        "Nobody,Ann,44444,anobody,Sec B,5,\n"
+    ),
+}
+
+
+def canvas_importer(text: str) -> tuple[dict[str, str], dict[str, dict[str, float | None]]]:
+    """Canvas's gradebook_importer.rb, the rules that decide what an import does: a BOM
+    dropped, ``;`` detected, the identity columns skipped, each other column matched by
+    the id in ``Title (id)`` (else it is a NEW assignment), rows matched on ID, the
+    Points Possible row skipped, decimal commas converted, blank = no change."""
+    text = text.removeprefix("\ufeff")
+    delimiter = (
+        ";" if text.split("\n", 1)[0].count(";") > text.split("\n", 1)[0].count(",") else ","
+    )
+    rows = list(csv.reader(io.StringIO(text), delimiter=delimiter))
+    header = rows[0]
+    assert "ID" in header and ("Student" in header or "LastName" in header)
+    fixed = export.CANVAS_FIXED
+    columns = {
+        h: (re.search(r"\((\d+)\)$", h).group(1) if re.search(r"\((\d+)\)$", h) else "NEW")
+        for h in header
+        if h not in fixed and not export.CANVAS_TOTALS.search(h)
+    }
+    grades: dict[str, dict[str, float | None]] = {}
+    for row in rows[1:]:
+        cells = dict(zip(header, row, strict=False))
+        if not cells.get("ID") or row[0].strip() == "Points Possible":
+            continue
+        for h in columns:
+            v = cells.get(h, "").strip()
+            grades.setdefault(h, {})[cells["ID"]] = (
+                None
+                if v in ("", "-") or not re.fullmatch(r"[\d.,]+", v)
+                else float(v.replace(",", "."))
+            )
+    return columns, grades
+
+
+@pytest.mark.parametrize("variant", sorted(CANVAS_ROSTERS))
+def test_canvas_export_fills_the_rosters_own_column_and_keeps_every_other_byte(
+    graded, tmp_path, variant, capsys
+):
+    out = graded / "c-out"
+    roster = tmp_path / "roster.csv"
+    original = CANVAS_ROSTERS[variant].encode("utf-8")
+    roster.write_bytes(original)
+    status, text = _run(out, "canvas", roster, "--assignment", "RL kit")
+    assert status == 0, capsys.readouterr().err
+    columns, grades = canvas_importer(text)
+    assert columns["RL kit (777)"] == "777"  # the existing assignment, never a NEW one
+    assert "NEW" not in columns.values()
+    john = _final(out, "smithjohn_12345")
+    assert john > 0 and grades["RL kit (777)"]["12345"] == round(john, 2)
+    assert grades["RL kit (777)"]["33333"] == 0  # a stub
+    assert grades["RL kit (777)"]["44444"] == 0  # handed in nothing, the class fully graded
+    # every byte of every other cell as the roster had it (a '-' stays '-', BOM, CRLF)
+    column = roster_cells(original.decode("utf-8"), variant).index("RL kit (777)")
+    before, after = original.decode("utf-8").splitlines(True), text.splitlines(True)
+    assert len(before) == len(after)
+    delimiter = ";" if "semicolon" in variant else ","
+    for b, a in zip(before, after, strict=True):
+        bf, af = _split(b, delimiter), _split(a, delimiter)
+        assert bf[:column] + bf[column + 1 :] == af[:column] + af[column + 1 :]
+    assert text.startswith("\ufeff") == original.startswith(b"\xef\xbb\xbf")
+
+
+def roster_cells(text: str, variant: str) -> list[str]:
+    return _split(
+        text.removeprefix("\ufeff").splitlines()[0], ";" if "semicolon" in variant else ","
+    )
+
+
+def _split(line: str, delimiter: str) -> list[str]:
+    """A line's raw fields (the rosters above quote nothing that holds a line break)."""
+    return next(csv.reader([line.rstrip("\r\n")], delimiter=delimiter))
+
+
+def test_canvas_points_possible_is_read_and_scaled_or_refused(graded, tmp_path, capsys):
+    out = graded / "c-out"
+    roster = tmp_path / "roster.csv"
+    roster.write_text(CANVAS_ROSTERS["plain"].replace(",10,1,(read", ",10,100,(read"))
+    status, _ = _run(out, "canvas", roster, "--assignment", "777")
+    assert status == 2
+    assert (
+        export.MSG_MAX_DIFFERS.format(column="RL kit (777)", lms_max="100", ours="1")
+        in capsys.readouterr().err
+    )
+    status, text = _run(out, "canvas", roster, "--assignment", "777", "--scale")
+    assert status == 0
+    _, grades = canvas_importer(text)
+    assert grades["RL kit (777)"]["12345"] == round(_final(out, "smithjohn_12345") * 100, 2)
+    # without --assignment, a roster of several assignments is refused with the list
+    status, _ = _run(out, "canvas", roster)
+    assert status == 2 and "Old quiz (11); RL kit (777)" in capsys.readouterr().err
+
+
+MOODLE_WORKSHEET = (
+    "Identifier,Full name,Email address,Status,Grade,Maximum grade,Grade can be changed,"
+    "Last modified (submission),Last modified (grade),Feedback comments\n"
+    "Participant 345678,José García-Núñez,jose@example.edu,Submitted,,{max},Yes,-,-,\n"
+    "Participant 111111,Ann Lee,ann@example.edu,Submitted,,{max},Yes,-,-,\n"
+    "Participant 999999,Bo Chen,bo@example.edu,No submission,,{max},Yes,-,-,\n"
+)
+
+
+def moodle_importer(text: str) -> dict[str, float]:
+    """Moodle's offline grading import: Identifier, Grade and Last modified (grade)
+    required; the id after ``Participant``; a grade above the maximum skipped."""
+    rows = list(csv.DictReader(io.StringIO(text.removeprefix("\ufeff"))))
+    assert {"Identifier", "Grade", "Last modified (grade)"} <= set(rows[0])
+    got = {}
+    for r in rows:
+        pid = re.search(r"(\d+)$", r["Identifier"]).group(1)
+        if not r["Grade"].strip():
+            continue
+        grade = float(r["Grade"].replace(",", "."))
+        if grade <= float(r["Maximum grade"].replace(",", ".")):  # else: out of range, skipped
+            got[pid] = grade
+    return got
+
+
+def test_moodle_worksheet_scaled_to_its_maximum_grade(graded, tmp_path, capsys):
+    out = graded / "m-out"
+    roster = tmp_path / "worksheet.csv"
+    roster.write_text(MOODLE_WORKSHEET.format(max="100.00"))
+    status, _ = _run(out, "moodle", roster)
+    assert status == 2 and "add --scale" in capsys.readouterr().err  # raw 1/100 refused
+    status, text = _run(out, "moodle", roster, "--scale")
+    assert status == 0
+    got = moodle_importer(text)
+    jose = _final(out, "José_García-Núñez_345678")
+    assert got == {"345678": round(jose * 100, 2), "111111": 0.0, "999999": 0.0}
+    assert got["345678"] == 100.0  # in range: Moodle keeps it
+    # the control: a worksheet whose maximum is the grader's imports raw points
+    roster.write_text(MOODLE_WORKSHEET.format(max="1,00"))
+    status, text = _run(out, "moodle", roster)
+    assert status == 0 and moodle_importer(text)["345678"] == jose
+
+
+def test_an_incomplete_or_partial_out_exports_nobody_as_an_invented_zero(graded, tmp_path, capsys):
+    subs = graded / "canvas"
+    partial = tmp_path / "partial"
+    args = ["grade", str(subs), "--out", str(partial), "--quiet", *ONLY]
+    assert cli_main([*args, "--student", "smithjohn_12345"]) == 1  # the others not selected
+    roster = tmp_path / "roster.csv"
+    roster.write_text(CANVAS_ROSTERS["plain"])
+    status, text = _run(partial, "canvas", roster, "--assignment", "RL kit")
+    assert status == 1
+    _, grades = canvas_importer(text)
+    assert grades["RL kit (777)"]["12345"] == round(_final(partial, "smithjohn_12345"), 2)
+    assert grades["RL kit (777)"]["33333"] is None and grades["RL kit (777)"]["44444"] is None
+    err = capsys.readouterr().err
+    assert "García Núñez, José: not in OUT's gradebook" in err
+    # an interrupted run: the gradebook says incomplete
+    book = json.loads((graded / "c-out" / "gradebook.json").read_text())
+    book["grader"]["incomplete"] = True
+    stopped = tmp_path / "stopped"
+    stopped.mkdir()
+    (stopped / "gradebook.json").write_text(json.dumps(book))
+    status, text = _run(stopped, "canvas", roster, "--assignment", "RL kit")
+    assert status == 1
+    _, grades = canvas_importer(text)
+    assert grades["RL kit (777)"]["44444"] is None
+    assert export.WHY_INCOMPLETE in capsys.readouterr().err
+
+
+def test_one_lms_id_is_never_two_rows(graded):
+    book = json.loads((graded / "c-out" / "gradebook.json").read_text())
+    first = next(iter(book["students"].values()))
+    book["students"]["impostor"] = {**first, "name": "impostor"}
+    with pytest.raises(export.ExportError, match="one LMS id for several students"):
+        export.canvas_csv(book, "RL kit")
+
+
+def test_moodle_plain_export_and_missing_ids_fail(graded, tmp_path, capsys):
+    out = graded / "m-out"
     target = tmp_path / "moodle.csv"
     assert cli_main(["export", str(out), "--to", "moodle", "--out", str(target)]) == 0
     rows = moodle_import(target.read_text(encoding="utf-8"))
