@@ -39,11 +39,13 @@ from grader.engine.report.roster import (
     Record,
     Roster,
     RosterError,
+    match_rows,
     number,
     participant_id,
+    quote,
     read_roster,
 )
-from grader.engine.report.text import CsvWriter, csv_cell
+from grader.engine.report.text import CsvWriter
 from grader.errors import GraderError
 
 __all__ = ["MSG_BAD_ROSTER", "RosterError", "read_roster"]
@@ -190,36 +192,6 @@ def _comment(s: dict | None) -> str:
     return "; ".join(s.get("notes", []))
 
 
-def _norm(name: str) -> str:
-    return re.sub(r"\W", "", name or "").casefold()
-
-
-def _match(book: dict, roster: Roster, key) -> dict[int, str]:
-    """Roster row (index) -> gradebook student: by LMS id, else by a name that is
-    unique on both sides."""
-    ids = _lms_ids(book)
-    by_id = {v: k for k, v in ids.items() if v}
-    students = roster.students()
-    found: dict[int, str] = {}
-    for i, rec in enumerate(students):
-        sid = by_id.get(key(rec))
-        if sid is not None:
-            found[i] = sid
-    taken = set(found.values())
-    names: dict[str, list[str]] = {}
-    for sid, s in book["students"].items():
-        if sid not in taken and not ids[sid]:
-            names.setdefault(_norm(s.get("name") or sid), []).append(sid)
-    rows: dict[str, list[int]] = {}
-    for i, rec in enumerate(students):
-        if i not in found:
-            rows.setdefault(_norm(roster.name(rec)), []).append(i)
-    for n, sids in names.items():
-        if len(sids) == 1 and len(rows.get(n, [])) == 1:
-            found[rows[n][0]] = sids[0]
-    return found
-
-
 # ----------------------------------------------------------------------- canvas
 def canvas_assignment(roster: Roster, wanted: str | None) -> str:
     """The roster's column to fill: ``Title (id)`` as Canvas names it (see the errors)."""
@@ -342,13 +314,6 @@ def _moodle_plain(book: dict) -> Export:
 
 
 # ----------------------------------------------------------------------- the roster
-def _quote(value: str, delimiter: str) -> str:
-    value = csv_cell(value) if value and value[0] in "=+@\t\r" else value
-    if any(c in value for c in (delimiter, '"', "\n", "\r")) or value != value.strip():
-        return '"' + value.replace('"', '""') + '"'
-    return value
-
-
 def _fill(book: dict, roster: Roster, cells: dict) -> Export:
     """The roster with the ``cells`` of each graded student filled (column -> value of a
     gradebook entry); every other byte as it was."""
@@ -358,13 +323,13 @@ def _fill(book: dict, roster: Roster, cells: dict) -> Export:
         if roster.lms == "canvas"
         else (lambda r: participant_id(roster.value(r, "Identifier")))
     )
-    matched = _match(book, roster, key)
+    matched = match_rows(roster, book["students"], _lms_ids(book), key)
     whole = _not_whole(book)
     head = Record(list(roster.head.raw), list(roster.head.values), roster.head.end or "\n")
     at = {}
     for name in cells:
         if roster.column(name) is None:
-            head.raw.append(_quote(name, roster.delimiter))
+            head.raw.append(quote(name, roster.delimiter))
             roster.header.append(name)
         at[name] = roster.column(name)
     out: list[Record] = [head]
@@ -390,7 +355,7 @@ def _fill(book: dict, roster: Roster, cells: dict) -> Export:
             if s is None:  # the whole class was graded: this person handed in nothing
                 value = "0" if name != "Feedback comments" else NOTE_NO_SUBMISSION
                 result.warnings.append(f"{who}: {NOTE_NO_SUBMISSION}")
-            fields[column] = _quote(value, roster.delimiter)
+            fields[column] = quote(value, roster.delimiter)
         rec.raw = fields
     for rec in roster.records:
         if not roster.is_student(rec):

@@ -18,6 +18,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from grader.engine.report.text import csv_cell
 from grader.errors import GraderError
 
 MSG_BAD_ROSTER = "{file} is not a {lms} roster: expected the columns {columns}"
@@ -185,3 +186,42 @@ def read_roster(path: str | Path, lms: str) -> Roster:
         cells += pp.values
     roster.decimal_comma = any(re.fullmatch(r"\s*\d+,\d+\s*", c) for c in cells)
     return roster
+
+
+def quote(value: str, delimiter: str) -> str:
+    """A cell we fill, written for this roster: quoted where the delimiter, a quote or
+    a line break would break it; a formula's first character made inert."""
+    value = csv_cell(value) if value and value[0] in "=+@\t\r" else value
+    if any(c in value for c in (delimiter, '"', "\n", "\r")) or value != value.strip():
+        return '"' + value.replace('"', '""') + '"'
+    return value
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"\W", "", name or "").casefold()
+
+
+def match_rows(roster: Roster, students: dict, ids: dict[str, str], key) -> dict[int, str]:
+    """Roster row (its index among :meth:`Roster.students`) -> gradebook student: by
+    LMS id (``key`` of the row), else by a name that is unique on both sides and
+    belongs to a student without an LMS id."""
+    by_id = {v: k for k, v in ids.items() if v}
+    rows = roster.students()
+    found: dict[int, str] = {}
+    for i, rec in enumerate(rows):
+        sid = by_id.get(key(rec))
+        if sid is not None:
+            found[i] = sid
+    taken = set(found.values())
+    names: dict[str, list[str]] = {}
+    for sid, s in students.items():
+        if sid not in taken and not ids[sid]:
+            names.setdefault(_norm(s.get("name") or sid), []).append(sid)
+    by_name: dict[str, list[int]] = {}
+    for i, rec in enumerate(rows):
+        if i not in found:
+            by_name.setdefault(_norm(roster.name(rec)), []).append(i)
+    for n, sids in names.items():
+        if len(sids) == 1 and len(by_name.get(n, [])) == 1:
+            found[by_name[n][0]] = sids[0]
+    return found
