@@ -24,6 +24,7 @@ from grader.engine.sandbox import Sandbox, WorkerStartError, set_slot
 from grader.engine.student import grade_submission
 
 STATE_DIR = ".grader-state"
+PR_SET_PDEATHSIG = 1
 RUNNING = ".running"  #: STATE_DIR/<student>.running: the pid of the process grading them
 MSG_PROCESS_DIED = (
     "the grader's process died while grading this submission ({how}); the same "
@@ -40,10 +41,27 @@ def init_process(counter, lock, config: dict[str, Any]) -> None:
     global _CONFIG
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides, and tells us by SIGTERM
     signal.signal(signal.SIGTERM, _stop_this_process)
+    die_with_parent(config.get("parent"))
     with lock:
         counter.value += 1
         set_slot(counter.value)
     _CONFIG = config
+
+
+def die_with_parent(parent: int | None, signum: int = signal.SIGTERM) -> None:
+    """Be sent ``signum`` when the grader dies, even by SIGKILL (``PR_SET_PDEATHSIG``):
+    a pool process then stops its workers and removes its run folder as after an
+    interrupt (:func:`_stop_this_process`), instead of living on with parent 1.  If
+    the grader is already gone (``parent`` is no longer our parent), at once."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signum, 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        return
+    if parent is not None and os.getppid() != parent:
+        os.kill(os.getpid(), signum)
 
 
 def _stop_this_process(signum: int, frame: object) -> None:

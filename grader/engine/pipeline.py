@@ -73,6 +73,14 @@ def _load_state(out: Path, student: str, key: str) -> StudentGrade | None:
     return None
 
 
+def _previous_isolation_notes(out: Path) -> list[str]:
+    try:
+        notes = json.loads((out / "gradebook.json").read_text())["grader"]["isolation_notes"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    return [n for n in notes if isinstance(n, str)] if isinstance(notes, list) else []
+
+
 def grade_class(
     submissions: str | os.PathLike,
     out: str | os.PathLike,
@@ -187,12 +195,14 @@ class _Run:
                 self.done[s.student] = cached
                 bar.step(cached, cached=True)
         self.todo = [s for s in self.subs if s.student not in self.done]
-        config = {"hidden": hidden, "level": self.level}
+        config = {"hidden": hidden, "level": self.level, "parent": os.getpid()}
         if self.todo:
             run_canary(self.probe)
             prepare(qids)
             self.isolation_notes.append(self.probe.limits_note)  # known once a worker ran
         self.isolation_notes += [n for n in [proc_note(self.level)] if n]
+        if not self.todo:  # nothing ran: what the jail could do is what the last run said
+            self.isolation_notes = _previous_isolation_notes(out) or self.isolation_notes
         if len(self.todo) <= 1 or self.jobs <= 1:
             grading_process.init_config(config, self.probe)
             try:

@@ -173,10 +173,17 @@ def namespace_script(
     return "\n".join(lines)
 
 
+#: the prefix that makes a command die (SIGKILL) when the process that started it dies
+DIE_WITH_PARENT = ("setpriv", "--pdeathsig", "KILL", "--")
+
+
 def namespace_command(script: str) -> list[str]:
     """``script`` (:func:`namespace_script`) as pid 1 of fresh mount, net, pid, IPC
-    (System V objects die with the worker), UTS and cgroup namespaces."""
+    (System V objects die with the worker), UTS and cgroup namespaces; ``unshare`` dies
+    with the process that started it (``--pdeathsig``) and takes the namespace along
+    (``--kill-child``)."""
     return [
+        *DIE_WITH_PARENT,
         "unshare",
         "--mount",
         "--net",
@@ -266,10 +273,11 @@ def uid_command(uid: int, argv: list[str]) -> list[str]:
 
 def setpriv(uid: int) -> str:
     """The ``setpriv`` prefix that drops to ``uid``: no groups, no capabilities,
-    ``no_new_privs``."""
+    ``no_new_privs``; the worker is killed when its parent dies (set after the uid
+    change, which clears it), so a grader killed with SIGKILL leaves no worker."""
     return (
         f"setpriv --reuid={uid} --regid={uid} --clear-groups --no-new-privs "
-        "--inh-caps=-all --bounding-set=-all --"
+        "--inh-caps=-all --bounding-set=-all --pdeathsig KILL --"
     )
 
 
