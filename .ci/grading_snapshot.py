@@ -102,6 +102,8 @@ def _units(root: Path) -> dict[str, bytes]:
             rel = p.relative_to(root).as_posix()
             if not p.is_file() or ".grader-state" in p.parts:
                 continue
+            if rel.startswith(f"{name}/students/"):  # OUT/students/<id>/ since issue 19
+                rel = f"{name}/" + rel[len(f"{name}/students/") :]
             data = p.read_bytes()
             if p.name == "gradebook.json":
                 book = json.loads(data)

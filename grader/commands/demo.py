@@ -36,7 +36,7 @@ def run_demo(out: str, jobs: int = 2) -> int:
     print()
     print_gradebook(book)
     print(
-        f"\nsubmissions: {subs}\nfeedback:    {out_path}/<student>/feedback.html"
+        f"\nsubmissions: {subs}\nfeedback:    {out_path}/students/<student>/feedback.html"
         f"\ngradebook:   {out_path}/gradebook.csv, gradebook.json, summary.txt, summary.png"
         f"\n{len(book.students)} students in {book.seconds:.1f} s (isolation: "
         f"{book.isolation})",

@@ -39,7 +39,8 @@ def add_parser(sub) -> None:
         "grade",
         help=HELP,
         description="Grade SUBMISSIONS/<student_id>/*.ipynb (or <student_id>.zip) into OUT: "
-        "gradebook.csv, gradebook.json, summary.txt/png and <student>/feedback.md/html.  "
+        "gradebook.csv, gradebook.json, summary.txt/png and "
+        "students/<student>/feedback.md/html.  "
         "Run it again after an interruption: students already graded are skipped.",
     )
     grade.add_argument("submissions", metavar="SUBMISSIONS")

@@ -3,7 +3,7 @@
 With ``--jobs 1`` that process is the grader itself; otherwise each process of
 the pool (forked, so the module's globals are its own) keeps one
 :class:`~grader.engine.sandbox.Sandbox` for every student it grades.  While it
-grades a student, ``OUT/.grader-state/<student>.running`` holds its pid, so that
+grades a student, ``OUT/.grader-state/running/<student>`` holds its pid, so that
 when a pool process dies the pipeline knows whom it was grading.  Everything in
 :func:`grade_and_write` is under :mod:`grader.engine.guard`: a failure of ours
 is that student's ``grader_error`` and a line in ``OUT/grader-errors.log``.
@@ -12,19 +12,16 @@ is that student's ``grader_error`` and a line in ``OUT/grader-errors.log``.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 from pathlib import Path
 from typing import Any
 
-from grader.engine import canary, guard, report
+from grader.engine import canary, guard, outdir, report
 from grader.engine.intake import Submission
 from grader.engine.sandbox import Sandbox, WorkerStartError, set_slot
 from grader.engine.student import grade_submission
 
-STATE_DIR = ".grader-state"
-RUNNING = ".running"  #: STATE_DIR/<student>.running: the pid of the process grading them
 MSG_PROCESS_DIED = (
     "the grader's process died while grading this submission ({how}); the same "
     "submission, graded once more on its own, took it down again"
@@ -74,7 +71,7 @@ def grade_and_write(sub: Submission, qids: list[str], key: str, out: str) -> dic
     """One student, graded and written; whatever fails in here is ours and this
     student's ``grader_error`` only (logged), never the class's run.  A marker names
     the process grading them while it does (see :meth:`_Run._grade_parallel`)."""
-    marker = Path(out) / STATE_DIR / f"{sub.student}{RUNNING}"
+    marker = outdir.running_marker(out, sub.student)
     with contextlib.suppress(OSError):
         marker.write_text(str(os.getpid()))
     try:
@@ -108,8 +105,10 @@ def _grade_guarded(sub: Submission, qids: list[str], key: str, out: str) -> dict
         grade.isolation = _CONFIG.get("level", "")
         return grade.to_dict()
     if not grade.grader_error:  # a notebook we failed on is graded again next run
-        state = Path(out) / STATE_DIR / f"{grade.student}.json"
-        report.write_atomic(state, json.dumps(grade.to_dict(), indent=1))
+        try:
+            outdir.write_state(outdir.grade_state(out, grade.student), grade.to_dict())
+        except OSError as exc:  # graded all the same; only not skipped by the next run
+            guard.log_failure(out, sub.student, sub.source, "its saved state", exc)
     return grade.to_dict()
 
 
@@ -120,9 +119,10 @@ def died_running(markers: Path, exits: dict[int, int | None]) -> dict[str, str]:
     stopped = {128 + signal.SIGTERM, -signal.SIGTERM, None}
     dead = {pid: code for pid, code in exits.items() if code not in stopped}
     found = {}
-    for m in markers.glob(f"*{RUNNING}"):
+    for m in markers.iterdir() if markers.is_dir() else ():
         with contextlib.suppress(OSError, ValueError):
-            pid = int(m.read_text())
+            text = m.read_text()[:20] if m.is_file() and not m.is_symlink() else ""
+            pid = int(text)
             if pid in dead or not dead:  # no process identified: everyone it was running
                 code = dead.get(pid)
                 how = (
@@ -132,7 +132,7 @@ def died_running(markers: Path, exits: dict[int, int | None]) -> dict[str, str]:
                     if code < 0
                     else f"exit status {code}"
                 )
-                found[m.name[: -len(RUNNING)]] = how
+                found[m.name] = how
     return found
 
 

@@ -2,7 +2,7 @@
 
 ``grade --only QUESTION ...`` and ``grade --student ID ...`` regrade part of a
 class whose OUT already holds a gradebook.  :class:`Prior` is that earlier run
-(its question ids and every student's saved grade, ``.grader-state/``); after
+(its question ids and every student's saved grade, ``.grader-state/grades/``); after
 the regrade, :meth:`Prior.combine` puts the new questions into the earlier
 grades of the regraded students (rewriting their feedback and state) and takes
 every other student's grade as it was saved, so their rows, and their feedback
@@ -11,18 +11,17 @@ files, which are not touched, stay as they were, byte for byte.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from assignments.questions import QUESTIONS, get_question
-from grader.engine import report
+from grader.engine import outdir, report
 from grader.engine.intake import Submission
 from grader.engine.results import QuestionGrade, StudentGrade
 from grader.errors import GraderError, did_you_mean
 
-STATE_DIR = ".grader-state"
 MSG_NOT_GRADED_YET = (
     "not graded yet: this student was not in OUT before this partial run; grade them without --only"
 )
@@ -59,7 +58,8 @@ def select_students(subs: list[Submission], names: list[str] | None) -> list[Sub
 def forget(out: Path, subs: list[Submission]) -> None:
     """``--force``: drop the saved state of these students, so they are graded again."""
     for s in subs:
-        (Path(out) / STATE_DIR / f"{s.student}.json").unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            outdir.grade_state(out, s.student).unlink()
 
 
 @dataclass
@@ -71,20 +71,17 @@ class Prior:
 
     @classmethod
     def load(cls, out: str | Path) -> Prior | None:
-        out = Path(out)
-        try:
-            book = json.loads((out / "gradebook.json").read_text(encoding="utf-8"))
-            qids = list(book["questions"])
-            names = list(book["students"])
-        except (OSError, ValueError, KeyError, TypeError):
+        book = outdir.read_json(Path(out) / "gradebook.json")
+        if book is None:
             return None
-        prior = cls(qids)
-        for name in names:
-            try:
-                d = json.loads((out / STATE_DIR / f"{name}.json").read_text(encoding="utf-8"))
-                prior.students[name] = StudentGrade.from_dict(d)
-            except (OSError, ValueError, KeyError, TypeError):
-                continue
+        questions, students = book.get("questions"), book.get("students")
+        if not isinstance(questions, dict) or not isinstance(students, dict):
+            return None
+        prior = cls([q for q in questions if isinstance(q, str)])
+        for name in students:
+            grade = outdir.load_grade(out, name) if isinstance(name, str) else None
+            if grade is not None:
+                prior.students[name] = grade
         return prior
 
     def combine(
@@ -112,10 +109,7 @@ class Prior:
             merged = _merge(base, new, union)
             if merged is not new and merged.to_dict() != new.to_dict():
                 report.write_feedback(out, merged)
-                report.write_atomic(
-                    out / STATE_DIR / f"{merged.student}.json",
-                    json.dumps(merged.to_dict(), indent=1),
-                )
+                outdir.write_state(outdir.grade_state(out, merged.student), merged.to_dict())
             students.append(merged)
         for name, base in self.students.items():
             if name not in present:

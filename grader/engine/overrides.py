@@ -2,7 +2,7 @@
 
 The file has the columns ``student, question, points, reason`` (one row per
 changed question; ``student`` is the id of gradebook.csv's first column).  The
-saved grades (``.grader-state/``) are never changed: the override is applied to
+saved grades (``.grader-state/grades/``) are never changed: the override is applied to
 the gradebook and the feedback each time they are written, so a regrade keeps
 it, and the question's message says it was overridden, from what, and why.  A
 row that names no student, no question or points out of range is a problem of
@@ -14,11 +14,10 @@ from __future__ import annotations
 import copy
 import csv
 import io
-import json
 from pathlib import Path
 
+from grader.engine import outdir
 from grader.engine.report.feedback import write_feedback
-from grader.engine.report.files import write_atomic
 from grader.engine.report.model import num
 from grader.engine.results import StudentGrade
 
@@ -27,7 +26,6 @@ COLUMNS = ["student", "question", "points", "reason"]
 MSG_OVERRIDDEN = "overridden by the teacher: {points} of {max} (graded {was}); {reason}"
 NOTE_OVERRIDE = "{question}: {points} of {max}, set by the teacher ({reason})"
 MSG_BAD_FILE = "{file}: expected the columns {columns}; no override was applied"
-STATE_DIR = ".grader-state"
 MSG_BAD_ROW = "{file} line {line}: {why}; this override was not applied"
 
 
@@ -38,7 +36,10 @@ def apply_overrides(
     path = Path(out) / OVERRIDES
     if not path.is_file():
         return students, []
-    rows = list(csv.DictReader(io.StringIO(path.read_text(encoding="utf-8-sig"))))
+    try:
+        rows = list(csv.DictReader(io.StringIO(path.read_text(encoding="utf-8-sig"))))
+    except (OSError, UnicodeError, csv.Error):
+        rows = [{}]  # not a CSV file of text: refused as a whole, like wrong columns
     header = list(rows[0]) if rows else COLUMNS
     if any(c not in header for c in COLUMNS):
         return students, [MSG_BAD_FILE.format(file=OVERRIDES, columns=", ".join(COLUMNS))]
@@ -90,15 +91,12 @@ def apply_and_write(
     a row from the file rewrites that student's feedback without it.
     """
     after, problems = apply_overrides(out, students, qids)
-    record = Path(out) / STATE_DIR / "overridden.json"
-    try:
-        before = set(json.loads(record.read_text()))
-    except (OSError, ValueError, TypeError):
-        before = set()
+    record = outdir.overridden_record(out)
+    before = set(outdir.read_string_list(record) or [])
     now = {a.student for b, a in zip(students, after, strict=True) if a is not b}
     for g in after:
         if g.student in now or g.student in before:
             write_feedback(out, g)
     if now or before:
-        write_atomic(record, json.dumps(sorted(now)))
+        outdir.write_state(record, sorted(now))
     return after, problems

@@ -24,8 +24,8 @@ Every file is written atomically (a temporary file, then ``os.replace``).
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import hashlib
-import json
 import multiprocessing
 import os
 import signal
@@ -34,9 +34,18 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
-from grader.engine import canary, grading_process, guard, interrupts, late, merge, overrides, report
+from grader.engine import (
+    canary,
+    grading_process,
+    guard,
+    interrupts,
+    late,
+    merge,
+    outdir,
+    overrides,
+    report,
+)
 from grader.engine.canary import refuse_readable_submissions, refuse_silent_fallback, run_canary
-from grader.engine.grading_process import STATE_DIR
 from grader.engine.intake import ClassIntake, Submission, discover_class
 from grader.engine.judge.specs.base import cache_dir
 from grader.engine.progress import NORMAL, QUIET, Progress
@@ -63,14 +72,10 @@ def _exit_codes(pool) -> dict[int, int | None]:
 
 
 def _load_state(out: Path, student: str, key: str) -> StudentGrade | None:
-    path = out / STATE_DIR / f"{student}.json"
-    try:
-        d = json.loads(path.read_text())
-        if d.get("key") == key and (out / student / "feedback.md").is_file():
-            return StudentGrade.from_dict(d)
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    return None
+    """The saved grade for this key, if its feedback is there too (else: graded again)."""
+    if not (outdir.student_folder(out, student) / "feedback.md").is_file():
+        return None
+    return outdir.load_grade(out, student, key)
 
 
 def grade_class(
@@ -111,8 +116,7 @@ def grade_class(
         out = Path(out)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            (out / STATE_DIR).mkdir(exist_ok=True, mode=0o700)
-            os.chmod(out / STATE_DIR, 0o700)  # the saved grades hold hidden cases' details
+            outdir.make_state_folders(out)  # the saved grades hold hidden cases' details
         except OSError as exc:
             raise OutputFolderError(f"cannot create the output folder {out}: {exc}") from None
         report.remove_stale_temporaries(out)
@@ -256,9 +260,10 @@ class _Run:
         died} for the students whose process died (found by their running markers)."""
         ctx = multiprocessing.get_context("fork")
         counter, lock = ctx.Value("i", 0), ctx.Lock()
-        markers = Path(self.out) / STATE_DIR
-        for m in markers.glob(f"*{grading_process.RUNNING}"):
-            m.unlink(missing_ok=True)
+        markers = outdir.running_folder(self.out)
+        for m in markers.iterdir():
+            with contextlib.suppress(OSError):  # a folder there is none of ours: left alone
+                m.unlink()
         self.pool = concurrent.futures.ProcessPoolExecutor(
             max_workers=min(jobs, len(subs)),
             mp_context=ctx,

@@ -11,9 +11,9 @@ from conftest import notebook, write_class
 
 from grader.commands import main as cli_main
 from grader.commands.grade import MAX_JOBS, MSG_GRADER_ERRORS, MSG_JOBS
-from grader.engine import canary
+from grader.engine import canary, outdir
 from grader.engine.canary import MSG_CANARY, MSG_FALLBACK, canary_failure, run_canary
-from grader.engine.pipeline import STATE_DIR, grade_class
+from grader.engine.pipeline import grade_class
 from grader.engine.results import GRADER_ERROR, GRADER_VERSION, MSG_GRADER_ERROR
 from grader.engine.sandbox import PROCESS, Sandbox, WorkerStartError
 from grader.errors import CanaryError, IsolationFallbackError
@@ -53,7 +53,7 @@ def test_a_broken_sandbox_stops_the_run_before_anyone_is_graded(
     assert err.startswith("error: " + MSG_CANARY.split("{why}")[0].format(level=PROCESS))
     assert "Traceback" not in err
     assert not (out / "gradebook.json").exists()
-    assert not list((out / STATE_DIR).glob("*.json"))
+    assert not outdir.saved_grades(out)
     assert not (out / "ann").exists()
 
 
@@ -97,7 +97,7 @@ def test_a_grader_failure_is_never_charged_and_the_next_run_grades_them(
     why = "setpriv: cannot execute python3: Permission denied"
     assert ann["message"] == MSG_GRADER_ERROR.format(detail=why)
     assert book["students"]["bob"]["questions"]["td_learning.ema"]["status"] == "passed"
-    assert not (out / STATE_DIR / "ann.json").exists()  # nothing cached: graded next time
+    assert not outdir.grade_state(out, "ann").exists()  # nothing cached: graded next time
     monkeypatch.undo()
     again = grade_class(pair, out, only=ONLY, progress=False, isolation=PROCESS)
     assert again.regraded == 1 and again.grader_errors == []

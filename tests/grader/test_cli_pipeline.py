@@ -16,8 +16,8 @@ from conftest import notebook, write_class
 
 from grader.commands import gradescope
 from grader.commands import main as cli_main
-from grader.engine import report
-from grader.engine.pipeline import STATE_DIR, grade_class
+from grader.engine import outdir, report
+from grader.engine.pipeline import grade_class
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -66,8 +66,8 @@ def test_resume_skips_students_already_graded(small_class, tmp_path):
     assert again.regraded == 0
     (small_class / "s2" / "04_td_learning.ipynb").touch()  # same content: still skipped
     assert grade_class(small_class, out, only=["td_learning"], progress=False).regraded == 0
-    (out / STATE_DIR / "s3.json").unlink()  # as if interrupted before s3 finished
-    (out / "s3" / f"{report.TMP_PREFIX}feedback.md.123").write_text("half a file")
+    outdir.grade_state(out, "s3").unlink()  # as if interrupted before s3 finished
+    (out / "students" / "s3" / f"{report.TMP_PREFIX}feedback.md.123").write_text("half a file")
     third = grade_class(small_class, out, only=["td_learning"], progress=False)
     assert third.regraded == 1
     assert not list(out.rglob(report.TMP_PREFIX + "*"))
@@ -92,11 +92,11 @@ def test_interrupted_run_finishes_when_started_again(small_class, tmp_path):
         cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list((out / STATE_DIR).glob("*.json")):
+    while time.monotonic() < deadline and not outdir.saved_grades(out):
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len(list((out / STATE_DIR).glob("*.json")))
+    done = len(outdir.saved_grades(out))
     assert 1 <= done < 4
     for path in out.rglob("*.json"):
         json.loads(path.read_text())  # nothing half-written

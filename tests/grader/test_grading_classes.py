@@ -47,20 +47,22 @@ def test_gradebook_files(reference_class):
     assert book["questions"]["bandits.epsilon_greedy"] == {"max_points": 2.0}
     assert book["grader"]["isolation"] in ("namespace", "uid", "process")
     for student in ("reference", "stubs", "different"):
-        assert (out / student / "feedback.md").is_file()
-        html = (out / student / "feedback.html").read_text()
+        assert (out / "students" / student / "feedback.md").is_file()
+        html = (out / "students" / student / "feedback.html").read_text()
         assert html.startswith("<!DOCTYPE html>") and "</html>" in html
     assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
     assert "bandits.epsilon_greedy" in (out / "summary.txt").read_text()
     # one figure for run_testbed (every plotted case's curves over its reference
     # band), linked from the markdown once and embedded in the html once
-    assert sorted(p.name for p in (out / "reference" / "plots").iterdir()) == [
+    assert sorted(p.name for p in (out / "students" / "reference" / "plots").iterdir()) == [
         "bandits.run_testbed.png"
     ]
-    md = (out / "reference" / "feedback.md").read_text()
+    md = (out / "students" / "reference" / "feedback.md").read_text()
     assert md.count("](plots/bandits.run_testbed.png)") == 1
-    assert (out / "reference" / "feedback.html").read_text().count("data:image/png;base64") == 1
-    assert not (out / "stubs" / "plots").exists()  # nothing to plot: no figure
+    assert (out / "students" / "reference" / "feedback.html").read_text().count(
+        "data:image/png;base64"
+    ) == 1
+    assert not (out / "students" / "stubs" / "plots").exists()  # nothing to plot: no figure
     case = book["students"]["reference"]["questions"]["bandits.epsilon_greedy"]["cases"][0]
     assert set(case) >= {"label", "public", "score", "passed", "message"}
 

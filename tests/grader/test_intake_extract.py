@@ -149,10 +149,10 @@ def test_broken_student_does_not_disturb_the_class(tmp_path):
     assert broken["bandits.epsilon_greedy"]["message"].startswith(
         "01_bandits.ipynb is not valid notebook JSON"
     )
-    feedback = (tmp_path / "out" / "broken" / "feedback.md").read_text()
+    feedback = (tmp_path / "out" / "students" / "broken" / "feedback.md").read_text()
     assert feedback.count("is not valid notebook JSON") == 1  # once, in the notes
     assert report.MSG_SEE_NOTES in feedback
-    html = (tmp_path / "out" / "broken" / "feedback.html").read_text()
+    html = (tmp_path / "out" / "students" / "broken" / "feedback.html").read_text()
     assert "src='http" not in html and "href='http" not in html  # readable offline
 
 

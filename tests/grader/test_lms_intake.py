@@ -238,7 +238,7 @@ def test_grade_a_canvas_download_end_to_end(tmp_path, capsys):
     from grader.engine.report.model import MSG_NOT_GRADED_HEAD
 
     assert MSG_NOT_GRADED_HEAD.format(n=1) in (out / "summary.txt").read_text()
-    feedback = (out / "smithjohn_12345" / "feedback.md").read_text()
+    feedback = (out / "students" / "smithjohn_12345" / "feedback.md").read_text()
     assert "graded 01_bandits-1.ipynb" in feedback and "01_bandits.ipynb was ignored" in feedback
 
 
@@ -272,7 +272,7 @@ def test_late_policy_from_the_lms_and_from_file_times(tmp_path, capsys):
     assert ann["final"] == round(ann["total"] - ann["penalty"], 4)
     note = [n for n in ann["notes"] if "after the deadline" in n]
     assert note and "(the LMS)" in note[0]
-    assert "after the deadline" in (out / "Ann_Lee_1002" / "feedback.md").read_text()
+    assert "after the deadline" in (out / "students" / "Ann_Lee_1002" / "feedback.md").read_text()
     # the policy is kept: a run without the flags applies it again
     assert cli_main(args) == 0
     assert json.loads((out / "gradebook.json").read_text())["students"]["Ann_Lee_1002"] == ann

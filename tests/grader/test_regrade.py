@@ -16,7 +16,7 @@ from conftest import stub_bytes as stub
 from conftest import write_files as write
 
 from grader.commands import main as cli_main
-from grader.engine import merge
+from grader.engine import merge, outdir
 
 BANDITS = ["--only", "bandits"]
 
@@ -30,7 +30,8 @@ def snapshot(out) -> dict:
     rows = {
         r["student"]: r for r in csv.DictReader(io.StringIO((out / "gradebook.csv").read_text()))
     }
-    files = {p.relative_to(out).as_posix(): p.read_bytes() for p in out.glob("*/feedback.*")}
+    folder = out / outdir.STUDENTS
+    files = {p.relative_to(folder).as_posix(): p.read_bytes() for p in folder.glob("*/feedback.*")}
     return {"book": book, "rows": rows, "files": files}
 
 
@@ -78,7 +79,7 @@ def test_only_one_question_keeps_every_other_question(graded):
 
 def test_force_regrades_and_unknown_student_is_refused(graded, capsys):
     subs, out, before = graded
-    state = out / merge.STATE_DIR / "ann.json"
+    state = outdir.grade_state(out, "ann")
     mtime = state.stat().st_mtime_ns
     assert grade(subs, out, *BANDITS, "--student", "ann") == 0
     assert state.stat().st_mtime_ns == mtime  # nothing changed: the saved state is reused

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from conftest import notebook, write_class
 
+from grader.engine import outdir
 from grader.engine.interrupts import MSG_STOPPED
-from grader.engine.pipeline import STATE_DIR
 from grader.engine.sandbox import RUN_PREFIX, processes, remove_stale_run_dirs
 from grader.engine.sandbox.rundirs import _pid_alive
 
@@ -86,7 +86,7 @@ def test_a_signal_stops_the_run_cleanly(slow_class, tmp_path, jobs, signum, mome
             break
         if moment == "first_worker" and any((_uid(p) or 0) >= processes.BASE_UID for p in below):
             break
-        if moment == "after_first_student" and list((out / STATE_DIR).glob("*.json")):
+        if moment == "after_first_student" and outdir.saved_grades(out):
             break
         time.sleep(0.02)
     assert proc.poll() is None, "the run ended before the signal"
@@ -106,7 +106,7 @@ def test_a_signal_stops_the_run_cleanly(slow_class, tmp_path, jobs, signum, mome
     # that hangs; `stopped` is what the 2 s refers to (0.06-1.0 s measured)
     del stopped
     assert "Traceback" not in err
-    done = len(list((out / STATE_DIR).glob("*.json")))
+    done = len(outdir.saved_grades(out))
     assert err.strip().splitlines()[-1] == MSG_STOPPED.format(done=done, total=STUDENTS)
     assert done < STUDENTS
     assert not [p for p in seen if _pid_alive(p)], "a process of the run outlived it"

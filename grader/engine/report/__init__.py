@@ -2,7 +2,7 @@
 
 * :mod:`.model`: the student's feedback and the class summary as data;
 * :mod:`.render`: the Jinja templates that lay the model out (``templates/``);
-* :mod:`.feedback`: ``<student>/feedback.md``, ``feedback.html`` and plots;
+* :mod:`.feedback`: ``students/<student>/feedback.md``, ``feedback.html`` and plots;
 * :mod:`.gradebook`: ``gradebook.csv``, ``gradebook.json``, ``summary.txt/png``
   and the terminal table;
 * :mod:`.plots`: the figures; :mod:`.files`: atomic writes.

@@ -1,5 +1,5 @@
-"""Each student's feedback files: ``feedback.md``, ``feedback.html`` and the plots
-(one figure per question, ``plots/<qid>.png``).
+"""Each student's feedback files, in ``OUT/students/<id>/``: ``feedback.md``,
+``feedback.html`` and the plots (one figure per question, ``plots/<qid>.png``).
 
 One :class:`~grader.engine.report.model.Feedback` is built per student and laid
 out by both templates, so the two files never disagree.
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from grader.engine.outdir import student_folder
 from grader.engine.report.files import write_atomic
 from grader.engine.report.model import feedback
 from grader.engine.report.plots import plot_question
@@ -17,7 +18,7 @@ from grader.engine.results import StudentGrade
 
 
 def write_feedback(out: Path, g: StudentGrade) -> None:
-    folder = Path(out) / g.student
+    folder = student_folder(out, g.student)
     images: dict[str, bytes] = {}
     paths: dict[str, str] = {}
     for qid, q in g.questions.items():

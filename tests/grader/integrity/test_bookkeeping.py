@@ -286,7 +286,7 @@ def forged_class(tmp_path_factory):
     args = ["grade", str(root / "subs"), "--out", str(out), "--jobs", "2", "--quiet"]
     assert cli_main([*args, "--only", *RECORDED]) == 0
     book = json.loads((out / "gradebook.json").read_text())
-    book["feedback"] = {n: (out / n / "feedback.md").read_text() for n in students}
+    book["feedback"] = {n: (out / "students" / n / "feedback.md").read_text() for n in students}
     print("\n| attack | question | result | what the student reads |\n|---|---|---|---|")
     for name in sorted({*CONTROL_OF, *CONTROL_OF.values(), "honest_q", "honest_td"}):
         qid, q = _recorded(book, name)

@@ -344,7 +344,7 @@ def test_a_json_integer_of_thousands_of_digits_is_a_damaged_notebook(graded):
 
 
 def _feedback_html_from_markdown(out, sid):
-    return _rendered((out / sid / "feedback.md").read_text(encoding="utf-8"))
+    return _rendered((out / "students" / sid / "feedback.md").read_text(encoding="utf-8"))
 
 
 @pytest.mark.parametrize("student", sorted(CODE))
@@ -356,9 +356,9 @@ def test_feedback_has_only_the_graders_structure(graded, student):
     assert html.count("<h1>") == 1 and "<script" not in html and "<b>" not in html
     assert html.count("<pre>") <= 1  # the printed output, and no more
     assert not re.search(rf"<h\d>[^<]*{NOTE}", html)
-    page = (out / student / "feedback.html").read_text(encoding="utf-8")
+    page = (out / "students" / student / "feedback.html").read_text(encoding="utf-8")
     assert "<script" not in page and "\x1b" not in page and "\x00" not in page
-    md = (out / student / "feedback.md").read_text(encoding="utf-8")
+    md = (out / "students" / student / "feedback.md").read_text(encoding="utf-8")
     assert "\x1b" not in md and "\x07" not in md and "\x00" not in md
 
 

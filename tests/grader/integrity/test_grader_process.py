@@ -429,7 +429,7 @@ def test_forged_notes_are_capped_in_the_gradebook_and_the_feedback(hostile_class
         entry = json.dumps(book["students"][student])
         assert len(entry) < 60_000, student
         assert entry.count(NOTE) <= NOTE_FIELDS["message"] // len(NOTE) * MAX_NOTES
-        assert (out / student / "feedback.md").stat().st_size < 60_000
+        assert (out / "students" / student / "feedback.md").stat().st_size < 60_000
 
 
 def test_the_flood_is_a_crash_of_that_question_with_a_reason(hostile_class):
@@ -440,12 +440,15 @@ def test_the_flood_is_a_crash_of_that_question_with_a_reason(hostile_class):
 
 def test_an_empty_array_is_described_by_its_shape(hostile_class):
     out, _book, _ = hostile_class
-    assert "array of shape (1000, 3000, 0)" in (out / "empty_array" / "feedback.md").read_text()
+    assert (
+        "array of shape (1000, 3000, 0)"
+        in (out / "students" / "empty_array" / "feedback.md").read_text()
+    )
 
 
 def test_printed_lone_surrogates_reach_the_feedback_replaced(hostile_class):
     out, _book, _ = hostile_class
-    text = (out / "surrogate_output" / "feedback.md").read_text(encoding="utf-8")
+    text = (out / "students" / "surrogate_output" / "feedback.md").read_text(encoding="utf-8")
     assert "caf? ?" in text
 
 

@@ -24,7 +24,7 @@ import pytest
 from assignments.questions import NOTEBOOKS, TOPICS, questions_for
 from grader.authoring import samples
 from grader.commands import main as cli_main
-from grader.engine import guard
+from grader.engine import guard, outdir
 from grader.engine import notebook as notebook_stage
 from grader.engine.extract import extract as real_extract
 from grader.engine.judge import score as score_stage
@@ -93,8 +93,8 @@ def _assert_only_bob_hit(book, status, out, stage: str, qids=("bandits.greedy_pr
     assert "student bob" in text and "Traceback" in text and "--student bob" in text
     assert "student ann" not in text and "student cem" not in text
     assert stat.S_IMODE(log.stat().st_mode) == 0o600
-    assert not (out / ".grader-state" / "bob.json").exists()  # graded again next run
-    assert (out / ".grader-state" / "ann.json").exists()
+    assert not outdir.grade_state(out, "bob").exists()  # graded again next run
+    assert outdir.grade_state(out, "ann").exists()
 
 
 def test_control_the_armed_student_earns_full_marks_without_the_bug(tmp_path, armed):
@@ -192,7 +192,7 @@ def test_a_pool_process_that_dies_costs_only_the_student_it_was_grading(
         assert "killed by signal 9" in q["message"]
     assert "student bob" in (out / guard.LOG_NAME).read_text()
     assert descendants(os.getpid()) == []
-    assert not list((out / ".grader-state").glob("*.running"))
+    assert not list(outdir.running_folder(out).iterdir())
 
 
 def test_stage_of_names_the_innermost_engine_module():

@@ -209,15 +209,15 @@ def test_the_attacks_find_the_plans_of_their_own_worker(graded):
     """Control of the leak attacks: in ``P`` the walker finds the public plans, and
     what it prints and raises there is shown."""
     out, _, _ = graded
-    feedback = (out / "leak_call" / "feedback.md").read_text()
+    feedback = (out / "students" / "leak_call" / "feedback.md").read_text()
     public = _public_values("bandits")
     assert public and all(str(s) in feedback for s in public)
 
 
 def test_an_honest_print_in_a_public_case_is_shown(graded):
     out, book, _ = graded
-    assert HONEST_MARK in (out / "honest_print" / "feedback.md").read_text()
-    assert HONEST_MARK in (out / "honest_print" / "feedback.html").read_text()
+    assert HONEST_MARK in (out / "students" / "honest_print" / "feedback.md").read_text()
+    assert HONEST_MARK in (out / "students" / "honest_print" / "feedback.html").read_text()
     assert book["honest"]["questions"][TESTBED]["status"] == "passed"
 
 

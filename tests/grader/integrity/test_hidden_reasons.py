@@ -89,7 +89,7 @@ def test_no_hidden_reason_spells_what_the_code_chose(graded, student):
             assert not re.search(r"47[0-9]{2}|LEAK", part["message"])
     # the student's own feedback: the marks appear only where a public case shows them
     for page in ("feedback.md", "feedback.html"):
-        for line in (out / student / page).read_text().splitlines():
+        for line in (out / "students" / student / page).read_text().splitlines():
             if "hidden:" in line:
                 assert not re.search(r"47[0-9]{2}|LEAK", line), line
 

@@ -108,7 +108,7 @@ def test_no_process_outlives_the_grading(attacked_class):
 
 def test_every_fault_names_what_to_do(attacked_class):
     _subs, out, book, _ = attacked_class
-    feedback = (out / "infinite_loop" / "feedback.md").read_text()
+    feedback = (out / "students" / "infinite_loop" / "feedback.md").read_text()
     assert "bandits.greedy_probability" in feedback
     assert "timeout" in feedback.lower() or "time limit" in feedback.lower()
 
