@@ -130,4 +130,4 @@ def test_a_rerun_that_grades_nothing_leaves_every_output_byte_identical(tmp_path
     (subs / "al" / "01_bandits.ipynb").write_bytes(done_bytes())
     assert cli_main(args) == 0
     changed = {k for k, v in snapshot().items() if first.get(k) != v}
-    assert "gradebook.json" in changed and any(k.startswith("al") for k in changed)
+    assert "gradebook.json" in changed and any(k.startswith("students/al/") for k in changed)
