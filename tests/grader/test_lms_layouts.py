@@ -286,3 +286,43 @@ def test_late_without_a_recorded_time_invents_no_penalty(tmp_path):
     # a forged year 9999 is no time at all, never a crash
     forged = StudentGrade("b", "k", dict(q), submitted_at=253402300799.0 + 86340)
     assert late.penalty_of(forged, policy) == (0.0, "")
+
+
+def test_summary_and_table_say_incomplete_late_and_final(tmp_path):
+    """summary.txt opens with INCOMPLETE after a stop and lists per student what was
+    missing, damaged, late (time unknown) or timed out; the table shows the final
+    total after the penalty.  The control: a plain on-time student is not listed."""
+    from grader.engine.late import NOTE_LATE_UNKNOWN
+    from grader.engine.report import attention
+    from grader.engine.report.gradebook import print_gradebook, summary_text
+    from grader.engine.results import Gradebook, QuestionGrade, StudentGrade
+
+    qid, other = "bandits.greedy_probability", "bandits.epsilon_greedy"
+
+    def grade(student, status, message="", penalty=0.0, notes=()):
+        qs = {q: QuestionGrade(q, 1.0, 1.0, status, message) for q in (qid, other)}
+        g = StudentGrade(student, "k", qs, notes=list(notes))
+        g.penalty = penalty
+        return g
+
+    ok = grade("ontime_1", "passed")
+    late = grade("smithjohn_LATE_12345678901234567890_12345", "passed", penalty=0.5)
+    unknown = grade("jane_99999", "passed", notes=[NOTE_LATE_UNKNOWN])
+    missing = grade("bo_1", "not_gradable", "no notebook for this topic was found (expected x)")
+    slow = grade("al_2", "passed")
+    slow.questions[other] = QuestionGrade(other, 0.0, 1.0, "timeout", "timed out")
+    book = Gradebook([qid, other], [ok, late, unknown, missing, slow], "namespace", tmp_path)
+    book.incomplete = True
+    text = summary_text(book)
+    assert text.startswith(attention.MSG_INCOMPLETE.format(n=5))
+    assert "  jane_99999: " + attention.ITEM_LATE_UNKNOWN in text
+    assert "  bo_1: " + attention.ITEM_MISSING.format(files="01_bandits.ipynb") in text
+    assert "  al_2: " + attention.ITEM_TIMEOUT.format(qids=other) in text
+    assert "ontime_1" not in text.split(attention.MSG_LOOK_HEAD.format(n=4))[1]
+    book.incomplete = False
+    assert not summary_text(book).startswith("INCOMPLETE")
+    buf = io.StringIO()
+    print_gradebook(book, buf)
+    row = next(line for line in buf.getvalue().splitlines() if line.startswith("smithjohn"))
+    assert row.split()[0].endswith("_12345")  # the LMS id is never cut off
+    assert row.split()[-2:] == ["-0.5", "1.5"]  # the penalty, then the final total

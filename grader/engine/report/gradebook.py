@@ -24,6 +24,7 @@ from typing import Any
 
 from assignments.questions import TOPICS, get_question
 from grader.engine.judge import secret
+from grader.engine.report.attention import attention_text
 from grader.engine.report.files import write_atomic
 from grader.engine.report.model import class_summary, num
 from grader.engine.report.plots import summary_png
@@ -138,7 +139,10 @@ def gradebook_csv(book: Gradebook) -> str:
 
 
 def summary_text(book: Gradebook) -> str:
-    return render_summary(class_summary(book))
+    """summary.txt: "INCOMPLETE" first when the run was stopped, the statistics, and
+    who needs a look (:mod:`.attention`)."""
+    head, tail = attention_text(book)
+    return head + render_summary(class_summary(book)) + tail
 
 
 def write_gradebook(book: Gradebook) -> None:
@@ -152,17 +156,28 @@ def write_gradebook(book: Gradebook) -> None:
     write_atomic(out / "summary.png", summary_png(book))
 
 
+#: the widest student column of the terminal table (an id keeps its LMS id at the end)
+MAX_ID_WIDTH = 60
+
+
 def print_gradebook(book: Gradebook, file=None) -> None:
-    """The gradebook as a table on the terminal (topic subtotals, then the total)."""
+    """The gradebook as a table on the terminal: topic subtotals (overrides applied),
+    the late penalty where there is one, and the final total (what the LMS gets)."""
     f = file or sys.stdout
     topics = book_topics(book)
-    head = f"{'student':<20}" + "".join(f"{t[:12]:>13}" for t in topics) + f"{'total':>10}"
+    ids = [plain(s.student) for s in book.students]
+    width = min(MAX_ID_WIDTH, max([len("student"), *map(len, ids)])) + 1
+    late = any(s.penalty for s in book.students)
+    head = f"{'student':<{width}}" + "".join(f"{t[:12]:>13}" for t in topics)
+    head += (f"{'penalty':>9}" if late else "") + f"{'total':>10}"  # the final total
     f.write(head + "\n" + "-" * len(head) + "\n")
-    for s in book.students:
-        row = f"{plain(s.student)[:20]:<20}"
+    for s, sid in zip(book.students, ids, strict=True):
+        shown = sid if len(sid) <= width - 1 else sid[: width - 4 - 8] + "..." + sid[-8:]
+        row = f"{shown:<{width}}"
         for t in topics:
             qs = [s.questions[q] for q in book.qids if q.startswith(t + ".")]
             row += (
                 f"{num(sum(q.points for q in qs)) + '/' + num(sum(q.max_points for q in qs)):>13}"
             )
-        f.write(row + f"{num(s.total):>10}\n")
+        row += f"{'-' + num(s.penalty) if s.penalty else '':>9}" if late else ""
+        f.write(row + f"{num(s.final):>10}\n")
