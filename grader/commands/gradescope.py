@@ -3,25 +3,30 @@
 ``python -m grader gradescope build --out DIR`` writes ``setup.sh``,
 ``run_autograder`` and ``autograder.zip`` (those two plus the kit's source) to
 upload as a Gradescope "programming assignment" autograder.  On Gradescope,
-``setup.sh`` installs the dependencies into a virtual environment and makes the
-source readable by root only (inside Gradescope's container user namespaces are
-usually not available, so the sandbox runs at the ``uid`` level and relies on
-file permissions); ``run_autograder`` calls ``python -m grader gradescope run``,
-which grades ``/autograder/submission`` as one student and writes
-``/autograder/results/results.json`` (and nothing else there): one test per
-question, numbered and tagged per notebook, with ``score``, ``max_score``
+``setup.sh`` installs the dependencies into a virtual environment (each pinned to
+the version the course was built with, every path under ``$AUTOGRADER_ROOT``,
+default ``/autograder``) and makes the source readable by root only (inside
+Gradescope's container user namespaces are usually not available, so the sandbox
+runs at the ``uid`` level and relies on file permissions); ``run_autograder``
+calls ``python -m grader gradescope run``, which grades ``/autograder/submission``
+as one student and writes ``/autograder/results/results.json`` (and nothing else
+there): one test per question, numbered and tagged per notebook, with ``score``, ``max_score``
 (rounded as the gradebook rounds them), ``output`` (the question's feedback in
 Markdown, ``output_format`` ``md``; hidden cases without their answers),
 ``execution_time``, and "nothing submitted" said in words.  The metadata of
 ``submission_metadata.json`` is recorded in ``extra_data`` (lateness is the late
 policy's to judge; until it lands a late submission is only said to be late).
-A grader failure writes no score and exits 3.
+A grader failure writes no score and exits 3.  The build carries this course's
+secret (``course-secret``, root-only on Gradescope; ``--own-secret`` leaves it out),
+so Gradescope's hidden cases are the ones a local regrade uses; ``extra_data``
+records their fingerprint.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -45,7 +50,8 @@ SETUP_SH = """#!/usr/bin/env bash
 # The kit needs Python >= 3.11; Gradescope's default images ship an older python3
 # (Ubuntu 22.04: 3.10), so an older one is replaced by an installed 3.11.
 set -euo pipefail
-cd "${{AUTOGRADER_ROOT:-/autograder}}/source" 2>/dev/null || true
+ROOT="${{AUTOGRADER_ROOT:-/autograder}}"
+cd "$ROOT/source" 2>/dev/null || true
 new_enough() {{ "$1" -c 'import sys; sys.exit(sys.version_info < (3, 11))' >/dev/null 2>&1; }}
 find_python() {{
   for cand in python3.13 python3.12 python3.11 python3; do
@@ -71,13 +77,15 @@ if ! PY="$(find_python)"; then
 fi
 echo "setup.sh: using $PY ($("$PY" --version 2>&1))"
 if [ -n "${{RLGRADER_SETUP_ONLY_PYTHON:-}}" ]; then exit 0; fi
-"$PY" -m venv /autograder/venv
-/autograder/venv/bin/pip install --no-cache-dir --quiet {deps}
-# The reference and the hidden cases: readable by root only (the sandbox drops to
-# an unprivileged uid before it runs a student's code).
-chmod -R go-rwx /autograder/source
-mkdir -p -m 0700 /autograder/grader-cache
-cd /autograder/source && RLGRADER_CACHE=/autograder/grader-cache /autograder/venv/bin/python \\
+"$PY" -m venv "$ROOT/venv"
+# the versions the course was built and tested with, pinned
+"$ROOT/venv/bin/pip" install --no-cache-dir --quiet {deps}
+# The reference, the hidden cases and the course secret: readable by root only (the
+# sandbox drops to an unprivileged uid before it runs a student's code).
+chmod -R go-rwx "$ROOT/source"
+mkdir -p -m 0700 "$ROOT/grader-cache"
+if [ -f "$ROOT/source/{secret}" ]; then export RLGRADER_SECRET_FILE="$ROOT/source/{secret}"; fi
+cd "$ROOT/source" && RLGRADER_CACHE="$ROOT/grader-cache" "$ROOT/venv/bin/python" \\
   -c "from grader.engine.pipeline import prepare, select_questions; prepare(select_questions(None))"
 """
 
@@ -87,6 +95,8 @@ set -euo pipefail
 ROOT="${{AUTOGRADER_ROOT:-/autograder}}"
 cd "$ROOT/source"
 export RLGRADER_CACHE="${{RLGRADER_CACHE:-$ROOT/grader-cache}}"
+# the course's own secret, when the build carried it: the same hidden cases as at home
+if [ -f "$ROOT/source/{secret}" ]; then export RLGRADER_SECRET_FILE="$ROOT/source/{secret}"; fi
 late=()  # the late policy `gradescope build --late-penalty` put beside the source
 policy="$ROOT/source/late-policy.json"
 if [ -f "$policy" ]; then late=(--late-policy "$policy"); fi
@@ -95,19 +105,47 @@ exec "${{PYTHON:-$ROOT/venv/bin/python}}" -m grader gradescope run --root "$ROOT
 """
 
 
+#: the course secret's file in the autograder's source (root only on Gradescope)
+SECRET_FILE = "course-secret"
+
+
 def _dependencies() -> list[str]:
+    """The kit's dependencies, each pinned to the version installed here (the one the
+    course was built and tested with); a range where it is not installed."""
+    from importlib import metadata
+
     data = tomllib.loads((REPO / "pyproject.toml").read_text())
-    return list(data["project"]["dependencies"])
+    pinned = []
+    for spec in data["project"]["dependencies"]:
+        name = re.match(r"[A-Za-z0-9_.-]+", spec).group(0)
+        try:
+            pinned.append(f"{name}=={metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            pinned.append(spec)
+    return pinned
 
 
-def build(out: str | os.PathLike, late_percent: float | None = None, late_unit: str = "day") -> int:
+def build(
+    out: str | os.PathLike,
+    late_percent: float | None = None,
+    late_unit: str = "day",
+    carry_secret: bool = True,
+) -> int:
     """Write ``setup.sh``, ``run_autograder`` and ``autograder.zip`` into ``out``; with
     ``late_percent``, the late policy (its deadline is the assignment's due date on
-    Gradescope) goes into the zip as ``late-policy.json``."""
+    Gradescope) goes into the zip as ``late-policy.json``; with ``carry_secret`` (the
+    default) this course's secret goes into it as :data:`SECRET_FILE`, so Gradescope
+    grades with the hidden cases a local regrade uses (setup.sh makes it root-only)."""
+    from grader.engine.judge import secret
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     deps = " ".join(f"'{d}'" for d in _dependencies())
-    files = {"setup.sh": SETUP_SH.format(deps=deps), "run_autograder": RUN_AUTOGRADER.format()}
+    files = {
+        "setup.sh": SETUP_SH.format(deps=deps, secret=SECRET_FILE),
+        "run_autograder": RUN_AUTOGRADER.format(secret=SECRET_FILE),
+    }
+    private = {SECRET_FILE: f"{secret.course_secret():032x}\n"} if carry_secret else {}
     if late_percent is not None:
         policy = {"percent": float(late_percent), "unit": late_unit}
         files["late-policy.json"] = json.dumps(policy, indent=1) + "\n"
@@ -119,6 +157,10 @@ def build(out: str | os.PathLike, late_percent: float | None = None, late_unit: 
         for name, text in files.items():
             info = zipfile.ZipInfo(name, date_time=(2024, 1, 1, 0, 0, 0))
             info.external_attr = 0o755 << 16
+            zf.writestr(info, text)
+        for name, text in private.items():
+            info = zipfile.ZipInfo(name, date_time=(2024, 1, 1, 0, 0, 0))
+            info.external_attr = 0o600 << 16
             zf.writestr(info, text)
         for extra in ("pyproject.toml", "README.md"):
             if (REPO / extra).is_file():
@@ -132,7 +174,15 @@ def build(out: str | os.PathLike, late_percent: float | None = None, late_unit: 
         f"wrote {out}/setup.sh, {out}/run_autograder and {out}/autograder.zip "
         "(upload the zip as the autograder)"
     )
+    if carry_secret:
+        print(MSG_SECRET_CARRIED.format(fingerprint=secret.fingerprint()))
     return 0
+
+
+MSG_SECRET_CARRIED = (
+    "the zip carries this course's secret (hidden cases {fingerprint}): Gradescope and a "
+    "local regrade use the same hidden cases; keep the zip private (--own-secret: not carried)"
+)
 
 
 MSG_NOTHING_SUBMITTED = (
@@ -225,8 +275,18 @@ def results_json(
         "visibility": "visible",
         "stdout_visibility": "hidden",
         "tests": tests,
-        "extra_data": {"isolation": isolation, "submission": meta},
+        "extra_data": {
+            "isolation": isolation,
+            "submission": meta,
+            "hidden_cases": _fingerprint(),
+        },
     }
+
+
+def _fingerprint() -> str:
+    from grader.engine.judge import secret
+
+    return secret.fingerprint()
 
 
 def _submitted(submission: Path) -> bool:
@@ -303,6 +363,12 @@ def add_parser(sub) -> None:
         help="deduct PCT%% of the maximum per started day (or hour) after the due date",
     )
     b.add_argument("--late-unit", choices=("day", "hour"), default="day")
+    b.add_argument(
+        "--own-secret",
+        action="store_true",
+        help="do not carry this course's secret into the zip (Gradescope then makes its "
+        "own, and its hidden cases differ from a local regrade's)",
+    )
     r = gs_sub.add_parser("run", help="grade ROOT/submission into ROOT/results/results.json")
     r.add_argument(
         "--root",
@@ -318,7 +384,10 @@ def main(args, parser) -> int:
 
     if args.gs_command == "build":
         return build(
-            output_folder(args.out, "the output folder --out"), args.late_penalty, args.late_unit
+            output_folder(args.out, "the output folder --out"),
+            args.late_penalty,
+            args.late_unit,
+            carry_secret=not args.own_secret,
         )
     if args.gs_command == "run":
         policy = Path(args.late_policy) if args.late_policy else None
