@@ -326,3 +326,14 @@ def test_summary_and_table_say_incomplete_late_and_final(tmp_path):
     row = next(line for line in buf.getvalue().splitlines() if line.startswith("smithjohn"))
     assert row.split()[0].endswith("_12345")  # the LMS id is never cut off
     assert row.split()[-2:] == ["-0.5", "1.5"]  # the penalty, then the final total
+
+
+def test_a_long_name_is_cut_never_the_lms_id(tmp_path):
+    files = {  # a file name holds at most 255 bytes
+        "a" * 220 + "_12345_67890_01_bandits.ipynb": done(),
+        "b" * 200 + "_22222_67891_01_bandits.ipynb": done(),
+    }
+    subs = intake.discover(write(tmp_path / "s", files))
+    ids = sorted(s.student for s in subs)
+    assert [i.rsplit("_", 1)[1] for i in ids] == ["12345", "22222"]
+    assert all(len(i) <= intake.read.MAX_ID for i in ids)

@@ -13,7 +13,7 @@ order depends only on the names of the sources, so a rerun gives the same ids.
 
 from __future__ import annotations
 
-from grader.engine.intake.read import Submission, safe_student_id
+from grader.engine.intake.read import MAX_ID, Submission, safe_student_id
 
 #: names the grader writes into OUT itself (and its hidden files): no student's folder
 RESERVED_IDS = frozenset(
@@ -49,8 +49,11 @@ def base_id(sub: Submission) -> str:
     """The id a submission asks for: its name, plus the LMS user id when it has one;
     never one of the grader's own output names (:data:`RESERVED_IDS`) or a hidden name."""
     name = safe_student_id(sub.display_name or sub.student)
-    if sub.lms_id and not name.endswith("_" + sub.lms_id):
-        name = safe_student_id(f"{name}_{sub.lms_id}")
+    lms_id = safe_student_id(sub.lms_id) if sub.lms_id else ""
+    if lms_id and not name.endswith("_" + lms_id):
+        # a long name is cut, never the LMS id that tells two people apart
+        room = max(1, MAX_ID - len(lms_id) - 1)
+        name = safe_student_id(f"{name[:room].rstrip('._-')}_{lms_id}")
     if name.casefold() in RESERVED_IDS:
         safe = "student_" + name.lstrip(".")
         sub.notes.append(NOTE_RESERVED.format(source=sub.source, name=name, id=safe))

@@ -29,6 +29,8 @@ MAX_NOTEBOOKS = 40
 #: by what it expands to, so many small zips cannot add up past it)
 MAX_STUDENT_BYTES = 200 * 1024**2
 MAX_DEPTH = 4
+#: the characters of a student id (a folder name, a gradebook key)
+MAX_ID = 100
 
 MSG_TOO_LARGE = (
     "{file} is larger than {limit} MB; clear the outputs (Edit > Clear outputs "
@@ -134,7 +136,7 @@ def safe_student_id(name: str) -> str:
     """
     name = unicodedata.normalize("NFC", name)
     cleaned = re.sub(r"[^\w.@+-]", "_", name).strip(".") or "student"
-    return cleaned[:100]
+    return cleaned[:MAX_ID]
 
 
 def read_folder(path: Path, student: str) -> Submission:
