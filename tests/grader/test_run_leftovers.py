@@ -131,3 +131,58 @@ def test_a_rerun_that_grades_nothing_leaves_every_output_byte_identical(tmp_path
     assert cli_main(args) == 0
     changed = {k for k, v in snapshot().items() if first.get(k) != v}
     assert "gradebook.json" in changed and any(k.startswith("students/al/") for k in changed)
+
+
+def test_an_interrupted_run_exported_gives_nobody_an_invented_zero(tmp_path):
+    """A Canvas class stopped by SIGINT after its first student, then exported with
+    the roster: the graded student gets their grade, everyone else keeps the cell
+    the LMS had (blank), and the export says so with exit status 1.  The control: the
+    same class graded to the end gives the one who handed in nothing a 0."""
+    import csv
+    import io
+    import json
+
+    import nbformat
+
+    from grader.commands import main as cli_main
+    from grader.engine import outdir
+
+    slow = nbformat.writes(notebook("td_learning", {"ema": SLOW_EMA.replace("300", "0.3")}))
+    subs = tmp_path / "subs"
+    subs.mkdir()
+    for i in range(3):
+        (subs / f"student{i}_{1000 + i}_{50 + i}_04_td_learning.ipynb").write_text(slow)
+    roster = tmp_path / "roster.csv"
+    roster.write_text(
+        "Student,ID,SIS User ID,SIS Login ID,Section,RL kit (7)\n"
+        "    Points Possible,,,,,1\n"
+        + "".join(f"Student {i},{1000 + i},,,A,\n" for i in range(4))  # 1003: nothing handed in
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "grader", "grade", str(subs), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen([*cmd, "--only", "td_learning.ema"], cwd=REPO)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None:
+        if outdir.saved_grades(out):
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before the interrupt"
+    os.kill(proc.pid, signal.SIGINT)
+    assert proc.wait(timeout=60) == 128 + signal.SIGINT
+    book = json.loads((out / "gradebook.json").read_text())
+    assert book["grader"]["incomplete"] is True and 1 <= len(book["students"]) < 3
+    target = tmp_path / "canvas.csv"
+    args = ["export", str(out), "--to", "canvas", "--roster", str(roster), "--out", str(target)]
+    assert cli_main(args) == 1
+    rows = {r["ID"]: r["RL kit (7)"] for r in csv.DictReader(io.StringIO(target.read_text()))}
+    graded = {s["lms_id"]: s["final"] for s in book["students"].values()}
+    for lms_id, cell in rows.items():
+        if lms_id in graded:
+            assert float(cell) == round(graded[lms_id], 2)
+        elif lms_id:
+            assert cell == "", f"{lms_id} was given {cell!r} by a run that never graded them"
+    # the control: finished, the one who handed in nothing gets 0
+    assert cli_main([*cmd[3:], "--only", "td_learning.ema"]) == 0
+    assert cli_main(args) == 0
+    rows = {r["ID"]: r["RL kit (7)"] for r in csv.DictReader(io.StringIO(target.read_text()))}
+    assert rows["1003"] == "0" and all(rows[str(1000 + i)] != "" for i in range(3))
