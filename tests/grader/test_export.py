@@ -335,3 +335,58 @@ def test_a_student_the_grader_failed_on_is_left_blank_never_imported_as_zero(tmp
     moodle = export.moodle_csv(data)
     assert moodle_import(moodle.text)["2"]["Grade"] == ""
     assert moodle_import(moodle.text)["1"]["Grade"] == "1"
+
+
+def test_each_lms_download_graded_and_exported_lands_on_the_right_person(tmp_path, capsys):
+    """Canvas unzipped into its folder (an online text only, an anonymous id) and a
+    flat Moodle download zipped in a wrapping folder, graded end to end: everyone
+    once, under their own id, and the import file read back by each LMS's rules."""
+    import zipfile
+
+    canvas = write(
+        tmp_path / "c" / "submissions",
+        {
+            "smithjohn_LATE_12345_67890_01_bandits.ipynb": done(),
+            "leeann_44444_text.html": b"<p>answers in text</p>",
+            "anon_48213_55555_01_bandits.ipynb": done(),
+        },
+    )
+    out = tmp_path / "c-out"
+    assert cli_main(["grade", str(canvas.parent), "--out", str(out), "--quiet", *ONLY]) == 0
+    book = json.loads((out / "gradebook.json").read_text())
+    assert {s["lms_id"] for s in book["students"].values()} == {"12345", "44444", ""}
+    ann = book["students"]["leeann_44444"]
+    assert ann["final"] == 0 and any("online text entry" in n for n in ann["notes"])
+    roster = tmp_path / "roster.csv"
+    roster.write_text(
+        "Student,ID,SIS User ID,SIS Login ID,Section,RL kit (9)\n    Points Possible,,,,,1\n"
+        '"Smith, John",12345,,,A,\n"Lee, Ann",44444,,,A,\n"Hidden, Person",77777,,,A,\n'
+    )
+    status, text = _run(out, "canvas", roster)
+    assert status == 1  # the anonymous student cannot be placed: said so
+    assert "anon_48213" in capsys.readouterr().err
+    _, grades = canvas_importer(text)
+    assert grades["RL kit (9)"] == {
+        "12345": _final(out, "smithjohn_12345"),
+        "44444": 0.0,
+        "77777": None,
+    }
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr(
+            "RL-Bandits-77/José García-Núñez_345678_assignsubmission_file_01_bandits.ipynb", done()
+        )
+        zf.writestr("RL-Bandits-77/Ann Lee_111111_assignsubmission_file_01_bandits.ipynb", stub())
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "RL-Bandits-77.zip").write_bytes(buf.getvalue())
+    mout = tmp_path / "m-out"
+    assert cli_main(["grade", str(tmp_path / "m"), "--out", str(mout), "--quiet", *ONLY]) == 0
+    sheet = tmp_path / "sheet.csv"
+    sheet.write_text(MOODLE_WORKSHEET.format(max="1.00"))
+    status, text = _run(mout, "moodle", sheet)
+    assert status == 0
+    assert moodle_importer(text) == {
+        "345678": _final(mout, "José_García-Núñez_345678"),
+        "111111": 0.0,
+        "999999": 0.0,
+    }

@@ -78,6 +78,7 @@ NOTE_NOT_GRADED = (
 )
 WHY_INCOMPLETE = "is incomplete (the run was stopped)"
 WHY_PARTIAL = "does not cover all of SUBMISSIONS ({n} not graded)"
+WHY_UNPLACED = "holds students the roster does not name ({students}), who may be anyone here"
 NOTE_NO_LMS_ID = (
     "{student} has no {lms} id (not in the download, not in the roster): give a "
     "--roster with this student, or enter the grade by hand"
@@ -325,6 +326,9 @@ def _fill(book: dict, roster: Roster, cells: dict) -> Export:
     )
     matched = match_rows(roster, book["students"], _lms_ids(book), key)
     whole = _not_whole(book)
+    unplaced = [sid for sid in book["students"] if sid not in set(matched.values())]
+    if unplaced and not whole:  # one of them may be any unmatched row: no 0 for anyone
+        whole = WHY_UNPLACED.format(students=", ".join(unplaced))
     head = Record(list(roster.head.raw), list(roster.head.values), roster.head.end or "\n")
     at = {}
     for name in cells:
