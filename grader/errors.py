@@ -34,7 +34,7 @@ class UnknownQuestionIdError(GraderError):
         super().__init__(
             f"unknown question id {qid!r}.{did_you_mean(qid, known)} "
             "Question ids are <topic>.<name>, e.g. 'bandits.epsilon_greedy'; "
-            "`python -m grader grade --help` lists them."
+            "`python -m grader questions` lists them."
         )
         self.qid = qid
 

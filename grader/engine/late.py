@@ -53,6 +53,10 @@ NOTE_LATE_UNKNOWN = (
     "time unknown; no penalty was applied (the teacher can give the time in "
     f"OUT/{TIMES_FILE})"
 )
+NOTE_TIME_UNKNOWN = (
+    "no hand-in time was recorded for this submission (the download holds none): no "
+    f"late penalty was applied (the teacher can give the time in OUT/{TIMES_FILE})"
+)
 SOURCES = {
     "lms": "the LMS",
     "teacher": f"the teacher's {TIMES_FILE}",
@@ -109,6 +113,8 @@ def penalty_of(g: StudentGrade, policy: LatePolicy) -> tuple[float, str]:
     """The points deducted and the note saying why (``0, ""`` when on time)."""
     when = None if g.submitted_at is None else bounded_time(_utc(g.submitted_at))
     if when is None:
+        if g.late is None:  # no record at all (Moodle, a zip): said, never guessed
+            return 0.0, NOTE_TIME_UNKNOWN
         return (0.0, NOTE_LATE_UNKNOWN) if g.late else (0.0, "")
     if g.late is False and g.submitted_from != "teacher":
         return 0.0, ""

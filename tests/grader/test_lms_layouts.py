@@ -283,9 +283,11 @@ def test_late_without_a_recorded_time_invents_no_penalty(tmp_path):
     late.save_policy(tmp_path, "2026-12-01T23:59+01:00", 10.0, "day")
     (g,) = late.apply_and_write(tmp_path, [StudentGrade("a", "k", dict(q), late=True)])
     assert g.penalty == 2.0 and "2026-12-03T00:59+01:00" in g.notes[-1]
-    # a forged year 9999 is no time at all, never a crash
+    # a forged year 9999 is no time at all, never a crash; nor a penalty invented
     forged = StudentGrade("b", "k", dict(q), submitted_at=253402300799.0 + 86340)
-    assert late.penalty_of(forged, policy) == (0.0, "")
+    assert late.penalty_of(forged, policy) == (0.0, late.NOTE_TIME_UNKNOWN)
+    on_time = StudentGrade("c", "k", dict(q), late=False)  # Canvas: not marked late
+    assert late.penalty_of(on_time, policy) == (0.0, "")
 
 
 def test_summary_and_table_say_incomplete_late_and_final(tmp_path):

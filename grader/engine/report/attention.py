@@ -24,6 +24,7 @@ ITEM_DAMAGED = "damaged {file} ({why})"
 ITEM_LATEST_UNREADABLE = "latest upload unreadable (an earlier one graded)"
 ITEM_LATE = "late: {penalty} points deducted"
 ITEM_LATE_UNKNOWN = "late, time unknown (no penalty)"
+ITEM_TIME_UNKNOWN = "hand-in time unknown (no penalty)"
 ITEM_TIMEOUT = "timed out: {qids}"
 ITEM_GRADER_ERROR = "not graded: the grader failed (run again)"
 #: the start of a notebook's message when nothing was found for it
@@ -37,7 +38,7 @@ def _first_clause(text: str) -> str:
 
 def items(book: Gradebook, s: StudentGrade) -> list[str]:
     """What this student's grade rests on that a teacher should know."""
-    from grader.engine.late import NOTE_LATE_UNKNOWN
+    from grader.engine.late import NOTE_LATE_UNKNOWN, NOTE_TIME_UNKNOWN
 
     found: list[str] = []
     missing, damaged = [], []
@@ -63,6 +64,8 @@ def items(book: Gradebook, s: StudentGrade) -> list[str]:
         found.append(ITEM_LATE.format(penalty=round(s.penalty, 4)))
     elif NOTE_LATE_UNKNOWN in s.notes:
         found.append(ITEM_LATE_UNKNOWN)
+    elif NOTE_TIME_UNKNOWN in s.notes:
+        found.append(ITEM_TIME_UNKNOWN)
     timed = [q.qid for q in s.questions.values() if q.status == "timeout"]
     if timed:
         found.append(ITEM_TIMEOUT.format(qids=", ".join(timed)))
