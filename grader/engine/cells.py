@@ -1,5 +1,6 @@
-"""A code cell's text into top-level statements: IPython lines blanked, syntax errors
-confined to their block, each statement's own text and first line."""
+"""A code cell's text into top-level statements: read as IPython reads it (its own
+input transformer), syntax errors confined to their block, each statement's own text
+and first line."""
 
 from __future__ import annotations
 
@@ -21,30 +22,64 @@ def cell_source(cell: Any) -> str:
     return src if isinstance(src, str) else ""
 
 
+def _transformer():
+    """IPython's own reader of cell input (installed with ipykernel), made once."""
+    global _MANAGER
+    if _MANAGER is None:
+        from IPython.core.inputtransformer2 import TransformerManager
+
+        _MANAGER = TransformerManager()
+    return _MANAGER
+
+
+_MANAGER = None
+
+
+def as_python(source: str) -> str:
+    """``source`` as IPython reads it: ``%magic`` and ``!shell`` lines, ``x = !ls``,
+    ``t = %timeit -o f()``, ``obj?`` become the ``get_ipython()`` calls IPython makes of
+    them (the worker's ``get_ipython`` is inert); a line inside brackets that starts with
+    ``%`` or ``!=`` stays Python.  Line numbers are kept; text IPython cannot read is
+    returned unchanged (the parser reports it)."""
+    if not source.strip():
+        return source
+    try:
+        out = _transformer().transform_cell(source)
+    except Exception:  # noqa: BLE001 -- IPython's reader failing is a syntax error, reported later
+        return source
+    if out.count("\n") < source.rstrip("\n").count("\n"):
+        return source  # never renumber the student's lines
+    return "\n".join(_timed_line(line) for line in out.split("\n"))
+
+
+_TIMED = re.compile(r"^(\s*)get_ipython\(\)\.run_line_magic\('time', ('.*')\)$")
+
+
+def _timed_line(line: str) -> str:
+    """``%time stmt`` runs ``stmt`` in the notebook's namespace (it binds what it
+    assigns): the statement itself, on its own line."""
+    m = _TIMED.match(line)
+    if m is None:
+        return line
+    try:
+        code = ast.literal_eval(m.group(2))
+    except (ValueError, SyntaxError):
+        return line
+    return m.group(1) + code if isinstance(code, str) and "\n" not in code else line
+
+
 def strip_ipython(source: str) -> tuple[str, str | None]:
-    """``source`` with IPython-only lines blanked (line numbers kept), and a skipped
-    cell magic's name if the whole cell is not Python."""
+    """``source`` read as IPython reads it (:func:`as_python`, line numbers kept), and a
+    skipped cell magic's name if the whole cell is not Python (``%%writefile``...;
+    the body of ``%%time`` and the other :data:`PYTHON_CELL_MAGICS` is kept)."""
     lines = source.split("\n")
     first = lines[0].strip() if lines else ""
     if first.startswith("%%"):
         magic = first[2:].split()[0] if first[2:].split() else ""
         if magic not in PYTHON_CELL_MAGICS:
             return "", magic or "?"
-        lines[0] = ""
-    out = []
-    for line in lines:
-        stripped = line.strip()
-        indent = line[: len(line) - len(line.lstrip())]
-        if stripped.startswith(("%", "!")) or (
-            stripped.endswith("?")
-            and not stripped.startswith("#")
-            and "=" not in stripped
-            and re.fullmatch(r"[\w.\[\]()]+\?\??", stripped)
-        ):
-            out.append(f"{indent}pass" if indent else "")
-        else:
-            out.append(line)
-    return "\n".join(out), None
+        return "\n" + as_python("\n".join(lines[1:])), None
+    return as_python(source), None
 
 
 def _blocks(source: str) -> list[tuple[int, str]]:
@@ -88,6 +123,7 @@ def parse_cell(source: str, cell: int, notes: list[str]) -> list[tuple[ast.stmt,
     out = []
     bad = 0
     for first, text in _blocks(source):
+        text = as_python(text)  # IPython gives up on a whole cell that does not parse
         try:
             out += [(n, text.split("\n"), first - 1) for n in ast.parse(text).body]
         except (SyntaxError, ValueError, RecursionError, MemoryError):

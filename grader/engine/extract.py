@@ -1,18 +1,22 @@
 """Turn a notebook into the code its answers need, without running anything.
 
 Every code cell is read in notebook order, wherever the student put their work.
-IPython lines (``%magic``, ``!shell``, ``obj?``) are blanked, then each cell is
-parsed with :mod:`ast` and split into top-level statements.  What is kept is
-decided by need (:mod:`grader.engine.needs`): every statement that binds a name
-a graded function or answer reads, transitively (through helpers, classes,
-decorators, default arguments), whatever its form (assignments of any shape,
-``try``/``with``/``if`` blocks), in notebook order; and every import.  A graded
-name bound by assignment (a lambda, a ``functools.partial``, an alias) is a
-graded function.
+Each cell is read as IPython reads it (:func:`grader.engine.cells.strip_ipython`:
+``%magic``, ``!shell``, ``x = !ls``, ``obj?`` become the ``get_ipython()`` calls
+IPython makes, inert in the worker), then parsed with :mod:`ast` and split into
+top-level statements.  What is kept is decided by need (:mod:`grader.engine.needs`):
+every statement that binds a name a graded function or answer reads, or writes into
+it (``LN.append(...)``, ``SETTINGS.update(...)``, a ``for`` loop filling a table),
+transitively (through helpers, classes, decorators, default arguments), whatever its
+form (assignments of any shape, ``try``/``with``/``if`` blocks), in notebook order;
+and every import.  A graded name bound by assignment (a lambda, a
+``functools.partial``, an alias) is a graded function.
 
 Experiment and plot cells are therefore never run, so a slow demo cell costs
-nothing; each statement left out that binds a name is listed in
-:attr:`Extraction.notes` ("not run: ..."), so a NameError is never a mystery.
+nothing; each statement left out that binds a name is kept in
+:attr:`Extraction.left_out`, and named in a question's message only when that
+question failed on one of its names (a NameError), so a correct student reads no
+list of their own experiments and a NameError is never a mystery.
 A cell with a syntax error is split into its top-level blocks and the blocks
 that parse are still kept; the rest is reported in the notes too.
 
@@ -40,10 +44,23 @@ from grader.engine.cells import (
 )
 from grader.engine.needs import Names, names_of, select
 
-__all__ = ["NOTE_MAGIC_CELL", "NOTE_SYNTAX", "Extraction", "extract", "strip_ipython"]
+__all__ = [
+    "MSG_LEFT_OUT",
+    "NOTE_MAGIC_CELL",
+    "NOTE_SYNTAX",
+    "Extraction",
+    "LeftOut",
+    "extract",
+    "strip_ipython",
+]
 
 CONSTANT_NAME = re.compile(r"^[A-Z][A-Z0-9_]*$")
-NOTE_NOT_RUN = "not run: `{code}` in cell {cell}, not needed by any graded function"
+#: said in a question's message when it failed on a name only a left-out statement binds
+MSG_LEFT_OUT = (
+    "; {name!r} is bound only by `{code}` in cell {cell}, line {lineno}, which the grader "
+    "does not run (no graded function needs it as written): move what your function "
+    "needs into the function or into a cell of its own"
+)
 NOT_RUN_WIDTH = 60
 
 
@@ -71,6 +88,16 @@ class AnswerInfo:
     value: Any = None  #: the value when ``static``
 
 
+@dataclass(frozen=True)
+class LeftOut:
+    """A top-level statement not run because no graded function needs it."""
+
+    cell: int
+    lineno: int
+    code: str  #: its first line, shortened
+    names: frozenset[str]
+
+
 @dataclass
 class Extraction:
     """What one notebook contributes: statements to run and what they define."""
@@ -83,6 +110,9 @@ class Extraction:
     needs: dict[str, list[int]] = field(default_factory=dict)
     #: every module-level name the kept statements read
     reads: set[str] = field(default_factory=set)
+    #: the statements left out that bind a name: named only where a graded function
+    #: failed on one of those names (:func:`grader.engine.notebook.explain_left_out`)
+    left_out: list[LeftOut] = field(default_factory=list)
 
     def suggest(self, name: str) -> str:
         """``" Did you mean 'x'?"`` among the functions the notebook defines."""
@@ -241,6 +271,14 @@ def extract(nb: Any, graded: Iterable[str] | None = None) -> Extraction:
         for node, lines, offset in parse_cell(source, index, result.notes):
             text, first = segment(node, lines)
             found.append((node, text, index, first + offset, names_of(node, text)))
+    # a method called on a module (``np.random.seed(0)``, ``plt.plot(...)``) is not
+    # a write into a name of the student's: it does not make the statement needed
+    imported = {n for node, _, _, _, names in found if _kept(node) == "import" for n in names.binds}
+    found = [
+        (node, text, index, lineno, _without_modules(names, imported))
+        for node, text, index, lineno, names in found
+    ]
+    found = _calls_bind_globals(found)
     if graded is None:
         roots = {
             n
@@ -258,7 +296,7 @@ def extract(nb: Any, graded: Iterable[str] | None = None) -> Extraction:
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 _describe(node, index, lineno, names, roots, result)  # for "did you mean"
             if names.binds and not isinstance(node, ast.Import | ast.ImportFrom):
-                result.notes.append(NOTE_NOT_RUN.format(code=_first_line(text), cell=index))
+                result.left_out.append(LeftOut(index, lineno, _first_line(text), names.binds))
             continue
         result.statements.append(
             {
@@ -274,6 +312,32 @@ def extract(nb: Any, graded: Iterable[str] | None = None) -> Extraction:
     positions = {i: k for k, i in enumerate(kept)}
     result.needs = {r: sorted(positions[i] for i in idx) for r, idx in per_root.items()}
     return result
+
+
+def _calls_bind_globals(found: list) -> list:
+    """A top-level call of a function that assigns ``global`` names (``setup()``, whose
+    body says ``global TABLE; TABLE = ...``) binds those names, as running it does."""
+    writes: dict[str, frozenset[str]] = {}
+    for node, _, _, _, names in found:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            writes[node.name] = names.binds - {node.name}
+    if not any(writes.values()):
+        return found
+    out = []
+    for node, text, index, lineno, names in found:
+        if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            extra = frozenset().union(*(writes.get(c, frozenset()) for c in _called(node)))
+            if extra - names.binds:
+                names = Names(names.binds | extra, names.reads, names.mutates | extra)
+        out.append((node, text, index, lineno, names))
+    return out
+
+
+def _without_modules(names: Names, imported: set[str]) -> Names:
+    dropped = names.mutates & imported
+    if not dropped:
+        return names
+    return Names(names.binds - dropped, names.reads, names.mutates - dropped)
 
 
 def _describe(

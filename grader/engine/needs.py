@@ -4,8 +4,10 @@ Every top-level statement of a notebook binds some module-level names and reads
 others.  :func:`names_of` finds both with :mod:`symtable` (so a function's local
 variables, parameters and comprehension variables are not mistaken for globals;
 names read inside function bodies, decorators, default arguments, class bodies
-and lambdas are).  Assigning into an object (``CACHE[k] = v``, ``solver.gamma =
-0.9``) counts as binding its root name, since it changes what that name holds.
+and lambdas are).  Writing into an object (``CACHE[k] = v``, ``solver.gamma =
+0.9``, ``LN.append(x)``, ``SETTINGS.update(...)``, also inside a ``for``, ``while``,
+``with`` block) counts as binding its root name, since it changes what that name holds;
+an augmented assignment (``N_CALLS += 1``, ``global`` ones too) reads what it updates.
 
 :func:`select` starts from the graded names (functions and answers) and keeps,
 transitively, every statement that binds a name a kept statement reads, in
@@ -27,6 +29,8 @@ class Names:
 
     binds: frozenset[str]
     reads: frozenset[str]
+    #: the names it only writes into (a method call, an item or attribute), among binds
+    mutates: frozenset[str] = frozenset()
 
 
 def _root(target: ast.expr) -> str | None:
@@ -35,14 +39,15 @@ def _root(target: ast.expr) -> str | None:
     return target.id if isinstance(target, ast.Name) else None
 
 
-def _mutated(node: ast.stmt) -> set[str]:
-    """Names whose object a top-level assignment writes into (``d[k] = v``, ``o.a = v``)."""
+def _targets(node: ast.stmt) -> list[ast.expr]:
     if isinstance(node, ast.Assign):
         targets = list(node.targets)
-    elif isinstance(node, ast.AugAssign | ast.AnnAssign):
+    elif isinstance(node, ast.AugAssign | ast.AnnAssign | ast.For | ast.AsyncFor):
         targets = [node.target]
+    elif isinstance(node, ast.With | ast.AsyncWith):
+        targets = [i.optional_vars for i in node.items if i.optional_vars is not None]
     else:
-        return set()
+        return []
     flat: list[ast.expr] = []
     while targets:
         t = targets.pop()
@@ -50,10 +55,51 @@ def _mutated(node: ast.stmt) -> set[str]:
             targets += t.elts
         else:
             flat.append(t)
+    return flat
+
+
+def _statements(node: ast.stmt) -> Iterable[ast.stmt]:
+    """``node`` and every statement nested in its blocks (``for``, ``while``, ``with``,
+    ``if``, ``try``, ``match``), but not inside a function or class it defines."""
+    todo = [node]
+    while todo:
+        st = todo.pop()
+        yield st
+        if isinstance(st, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            continue
+        for child in ast.iter_child_nodes(st):
+            if isinstance(child, ast.stmt):
+                todo.append(child)
+            elif isinstance(child, ast.excepthandler | ast.match_case):
+                todo += child.body
+
+
+def _mutated(node: ast.stmt) -> set[str]:
+    """Names whose object a top-level statement writes into: ``d[k] = v``, ``o.a = v``,
+    a method called for its effect (``LN.append(x)``, ``SETTINGS.update(...)``), also
+    inside the ``for``/``while``/``with``/``if``/``try`` blocks it opens; each changes
+    what that name holds, so it runs wherever the name is needed, in notebook order."""
+    out: set[str] = set()
+    for st in _statements(node):
+        for t in _targets(st):
+            if isinstance(t, ast.Attribute | ast.Subscript) and (root := _root(t)) is not None:
+                out.add(root)
+        if (
+            isinstance(st, ast.Expr)
+            and isinstance(st.value, ast.Call)
+            and isinstance(st.value.func, ast.Attribute)
+            and (root := _root(st.value.func.value)) is not None
+        ):
+            out.add(root)
+    return out
+
+
+def _augmented(node: ast.stmt) -> set[str]:
+    """Names an augmented assignment updates (``N_CALLS += 1``): it reads them too."""
     return {
-        root
-        for t in flat
-        if isinstance(t, ast.Attribute | ast.Subscript) and (root := _root(t)) is not None
+        n.target.id
+        for n in ast.walk(node)
+        if isinstance(n, ast.AugAssign) and isinstance(n.target, ast.Name)
     }
 
 
@@ -88,8 +134,11 @@ def names_of(node: ast.stmt, source: str) -> Names:
                 (binds if isinstance(n.ctx, ast.Store) else reads).add(n.id)
     else:
         _walk(table, binds, reads)
-    binds |= _mutated(node)
-    return Names(frozenset(binds), frozenset(reads))
+    mutates = _mutated(node)
+    # ``N_CALLS += 1`` at module level, or after ``global N_CALLS`` in a function, reads
+    # the module's N_CALLS (symtable counts it as assigned only); a local one is not a bind
+    reads |= _augmented(node) & binds
+    return Names(frozenset(binds | mutates), frozenset(reads), frozenset(mutates - binds))
 
 
 def select(

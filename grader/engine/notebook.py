@@ -10,11 +10,12 @@ when a failing function calls another graded function that fails too.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
 from grader.engine import shares
-from grader.engine.extract import Extraction, extract
+from grader.engine.extract import MSG_LEFT_OUT, Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
 from grader.engine.judge.specs import get_spec, seeds
@@ -169,7 +170,10 @@ def grade_notebook(
             grades[q.id] = judge_question(q, run)
             _explain_failed_statement(ext, q, grades[q.id], failed)
     _explain_knock_on(ext, questions, grades)
+    explain_left_out(ext, grades.values())
     ordered = {q.id: grades[q.id] for q in questions}
+    if all(g.status == "passed" for g in ordered.values()):
+        notes = list(tnb.notes)  # what the grader did explains no lost point: say nothing
     return NotebookGrade(tnb.topic, tnb.file, ordered, notes)
 
 
@@ -212,6 +216,32 @@ def _explain_failed_statement(
                 message=str(n.get("message", ""))[:120],
             )
             return
+
+
+_UNDEFINED = re.compile(r"name '([A-Za-z_][A-Za-z0-9_]*)' is not defined")
+
+
+def explain_left_out(ext: Extraction, grades) -> None:
+    """Name the left-out statement that binds a name a question failed on (a NameError
+    in one of its cases), with its cell and line; nothing when no question needs it."""
+    binder = {}
+    for lo in ext.left_out:
+        for name in lo.names:
+            binder.setdefault(name, lo)
+    if not binder:
+        return
+    for g in grades:
+        if g.status == "passed":
+            continue
+        texts = [g.message] + [t for c in g.cases for t in (c.message, c.detail)]
+        names = [m.group(1) for t in texts for m in _UNDEFINED.finditer(t or "")]
+        for name in dict.fromkeys(names):
+            if name in binder:
+                lo = binder[name]
+                g.message += MSG_LEFT_OUT.format(
+                    name=name, code=lo.code, cell=lo.cell, lineno=lo.lineno
+                )
+                break
 
 
 def _explain_knock_on(

@@ -9,7 +9,7 @@ from fixtures.different import DIFFERENT, WRONG, different_notebook, qids
 
 from assignments.questions import get_question
 from grader.authoring.fill import is_answer_cell
-from grader.engine.extract import NOTE_NOT_RUN, extract
+from grader.engine.extract import LeftOut, extract
 from grader.engine.notebook import MSG_NEEDS_FAILED, NOTE_BORROWED
 
 
@@ -47,9 +47,10 @@ def test_module_level_names_of_every_kind_are_kept_in_notebook_order():
         "def helper(x):",
         "g = lambda x: f(x)",
     ]
-    assert ext.notes == [
-        NOTE_NOT_RUN.format(code="unused = np.zeros(10**9)", cell=1),
-        NOTE_NOT_RUN.format(code="results = [f(x) for x in range(10**9)]", cell=4),
+    assert ext.notes == []  # left out, and said only where a function fails on it
+    assert ext.left_out == [
+        LeftOut(1, 6, "unused = np.zeros(10**9)", frozenset({"unused"})),
+        LeftOut(4, 1, "results = [f(x) for x in range(10**9)]", frozenset({"results"})),
     ]
     assert ext.functions["g"].params == ("x",) and not ext.functions["g"].is_stub
 
@@ -64,7 +65,7 @@ def test_local_names_do_not_pull_experiments_in():
         ["q"],
     )
     assert kept(ext) == ["def q(env, n):"]
-    assert len(ext.notes) == 2
+    assert len(ext.left_out) == 2 and ext.notes == []
 
 
 def test_graded_name_bound_by_assignment_is_a_graded_function():
@@ -83,8 +84,8 @@ def test_graded_name_bound_by_assignment_is_a_graded_function():
 
 def test_long_first_line_is_shortened_in_the_note():
     ext = extract(cells("x = [" + ", ".join(str(i) for i in range(40)) + "]\n"), ["f"])
-    (note,) = ext.notes
-    assert note.startswith("not run: `x = [0, 1, 2") and " ...` in cell 1" in note
+    (left,) = ext.left_out
+    assert left.code.startswith("x = [0, 1, 2") and left.code.endswith(" ...")
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +170,8 @@ def test_a_function_from_an_earlier_notebook_is_taken_from_there(tmp_path):
         if is_answer_cell(c) and "def epsilon_greedy" in c.source
     )
     note = NOTE_BORROWED.format(name="epsilon_greedy", file="01_bandits.ipynb", cell=cell)
-    assert f"05_q_learning.ipynb: {note}" in lent["notes"]
+    # the borrowing explains no lost point here: a student with full marks reads no note
+    assert f"05_q_learning.ipynb: {note}" not in lent["notes"] and lent["notes"] == []
     alone = book["students"]["no_earlier_notebook"]["questions"]
     assert all(alone[q]["points"] == 0 for q in qids)
 

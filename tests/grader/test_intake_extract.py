@@ -229,5 +229,10 @@ def test_last_definition_wins_and_answers_need_running():
 
 def test_strip_ipython_keeps_line_numbers():
     text, skipped = strip_ipython("%time x = 1\nnp.argmax?\ny = 2")
-    assert skipped is None and text.split("\n") == ["", "", "y = 2"]
+    # read as IPython reads it: %time runs its statement, obj? asks for help
+    assert skipped is None and text.split("\n")[:3] == [
+        "x = 1",
+        "get_ipython().run_line_magic('pinfo', 'np.argmax')",
+        "y = 2",
+    ]
     assert json.dumps(strip_ipython("%%writefile a.py\nprint(1)")) == '["", "writefile"]'

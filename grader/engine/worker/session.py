@@ -22,7 +22,7 @@ import types
 from . import seccomp
 from .encoding import _JSON_DUMPS, DEFAULT_LIMITS
 from .plans import describe_exception, run_plan
-from .standins import _Blocker, _InertFinder
+from .standins import JUPYTER_BUILTINS, _Blocker, _InertFinder
 
 PROTOCOL = 1
 
@@ -210,6 +210,7 @@ def serve(request: dict, frames: _Frames) -> None:
     np.random.seed(seed % 2**32)  # noqa: NPY002
     module = types.ModuleType("__main__")
     module.__dict__["__builtins__"] = __builtins__
+    module.__dict__.update(JUPYTER_BUILTINS)  # as a kernel has them: display, get_ipython
     sys.modules["__main__"] = module
     sink = _Sink(limits["max_output_chars"])
     frames.send({"t": "started"})  # the worker runs: anything after this is the student's

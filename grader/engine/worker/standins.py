@@ -1,10 +1,14 @@
-"""Stand-ins inside the worker: inert plotting modules and the import blocker.
+"""Stand-ins inside the worker: inert plotting modules, Jupyter's builtins, the import
+blocker.
 
-Guards two things: a notebook pays nothing for its plotting imports (matplotlib,
+Guards three things: a notebook pays nothing for its plotting imports (matplotlib,
 IPython and ``assignments.plotting`` become objects that accept every call and do
 nothing, so plot cells cost no time and draw no windows), and the grader's own
 packages cannot be imported even if they were on the path (a second fence; the
-first is that the sandbox does not mount them).
+first is that the sandbox does not mount them); and what a Jupyter kernel gives every
+cell without an import (:data:`JUPYTER_BUILTINS`: ``display``, and ``get_ipython``,
+which the cells' ``%magic`` and ``!shell`` lines call once read as IPython reads
+them) exists, inert.
 """
 
 from __future__ import annotations
@@ -90,3 +94,18 @@ class _Blocker:
         if name.split(".")[0] in self.BLOCKED:
             raise ModuleNotFoundError(f"No module named {name!r}")
         return None
+
+
+def display(*objs, **kwargs) -> None:
+    """Jupyter's ``display``: shows nothing here (the worker has no front end)."""
+    return None
+
+
+def get_ipython() -> _Inert:
+    """An inert shell: ``get_ipython().run_line_magic(...)``, ``.system(...)``,
+    ``.getoutput(...)`` accept every call and do nothing."""
+    return _Inert("get_ipython()")
+
+
+#: the names a Jupyter kernel defines in every notebook's namespace
+JUPYTER_BUILTINS = {"display": display, "get_ipython": get_ipython}
