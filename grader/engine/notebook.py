@@ -18,7 +18,7 @@ from grader.engine import shares
 from grader.engine.extract import MSG_LEFT_OUT, Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
-from grader.engine.judge.specs import get_spec, seeds
+from grader.engine.judge.specs import callees, get_spec, seeds
 from grader.engine.results import NotebookGrade, QuestionGrade
 from grader.engine.sandbox import Sandbox
 
@@ -27,6 +27,9 @@ MSG_MISSING_FN = "not attempted: the notebook defines no function named {name!r}
 MSG_ANSWER_NONE = "not attempted: {name} is still None"
 MSG_ANSWER_MISSING = "not attempted: the notebook has no line {name} = ..."
 MSG_CALLS = "; it calls {callee}, which lost points too: fix that one first"
+MSG_CALLS_ELSEWHERE = (
+    "; it calls {callee} (graded in {notebook}), which lost points there: fix that one first"
+)
 NOTE_BORROWED = (
     "{name} is not defined here (or still a stub): your {name} from {file} (cell {cell}) "
     "was used, as the notebook asks you to paste it"
@@ -100,9 +103,11 @@ def grade_notebook(
     qids: list[str] | None,
     sandbox: Sandbox | None,
     others: Mapping[str, TopicNotebook] | None = None,
+    earlier: Mapping[str, QuestionGrade] | None = None,
 ) -> NotebookGrade:
     """Grade the questions ``qids`` (default: all) of one topic's notebook; ``others``
-    (topic -> notebook) lend the functions of earlier notebooks it calls."""
+    (topic -> notebook) lend the functions of earlier notebooks it calls, ``earlier``
+    (question id -> grade) are the grades of those notebooks, to name a failing callee."""
     questions = [q for q in questions_for(tnb.topic) if qids is None or q.id in qids]
     grades: dict[str, QuestionGrade] = {}
     if tnb.nb is None:
@@ -168,8 +173,9 @@ def grade_notebook(
                 q.time_limit,
             )
             grades[q.id] = judge_question(q, run)
+            callees.name_callees(q.id, grades[q.id])
             _explain_failed_statement(ext, q, grades[q.id], failed)
-    _explain_knock_on(ext, questions, grades)
+    _explain_knock_on(ext, questions, grades, earlier or {})
     explain_left_out(ext, grades.values())
     ordered = {q.id: grades[q.id] for q in questions}
     if all(g.status == "passed" for g in ordered.values()):
@@ -245,21 +251,30 @@ def explain_left_out(ext: Extraction, grades) -> None:
 
 
 def _explain_knock_on(
-    ext: Extraction, questions: list[Question], grades: dict[str, QuestionGrade]
+    ext: Extraction,
+    questions: list[Question],
+    grades: dict[str, QuestionGrade],
+    earlier: Mapping[str, QuestionGrade],
 ) -> None:
-    """Say so when a failing function calls another graded function that fails too."""
-    by_name = {q.name: grades[q.id] for q in questions if q.kind == "function"}
+    """Say so when a failing function calls another graded function that fails too, in
+    this notebook or in an earlier one (named)."""
+    from assignments.questions import NOTEBOOKS, get_question
+
+    lost = ("partial", "failed", "error", "not_attempted", "timeout")
+    by_name = {}
+    for qid, other in earlier.items():
+        q = get_question(qid)
+        if q.kind == "function" and other.status in lost:
+            by_name[q.name] = MSG_CALLS_ELSEWHERE.format(callee=q.name, notebook=NOTEBOOKS[q.topic])
+    for q in questions:
+        if q.kind == "function" and grades[q.id].status in lost:
+            by_name[q.name] = MSG_CALLS.format(callee=q.name)
     for q in questions:
         g = grades[q.id]
         info = ext.functions.get(q.name)
         if info is None or g.status not in ("partial", "failed", "error"):
             continue
         for callee in sorted(info.calls):
-            other = by_name.get(callee)
-            if (
-                callee != q.name
-                and other is not None
-                and other.status in ("partial", "failed", "error", "not_attempted", "timeout")
-            ):
-                g.message += MSG_CALLS.format(callee=callee)
+            if callee != q.name and callee in by_name:
+                g.message += by_name[callee]
                 break

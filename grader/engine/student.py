@@ -47,7 +47,7 @@ def grade_submission(
             continue
         try:
             with guard.cpu_budget():
-                nbg = grade_notebook(topics[topic], qids, sandbox, others=topics)
+                nbg = grade_notebook(topics[topic], qids, sandbox, others=topics, earlier=questions)
         except WorkerStartError:
             raise
         except Exception as exc:  # noqa: BLE001 -- ours, whatever it is: this notebook only

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import traceback
 
-from .encoding import _ISFINITE, DEFAULT_LIMITS, ValueTooLarge, encode
+from .encoding import _ISFINITE, _JSON_DUMPS, DEFAULT_LIMITS, ValueTooLarge, encode
 
 
 def decode_arg(x, ctx: _Context):
@@ -149,7 +149,7 @@ def run_plan(fn, plan: dict, limits: dict | None = None, namespace: dict | None 
             if kind == "variable":
                 value = encode((namespace or {})[plan["name"]], lim)
             elif kind == "call":
-                value = _run_call(fn, plan, ctx, lim, extra)
+                value = _run_call(fn, plan, ctx, lim, extra, namespace)
             elif kind == "repeat":
                 args = decode_arg(plan.get("args", []), ctx)
                 kwargs = decode_arg(plan.get("kwargs", {}), ctx)
@@ -171,7 +171,7 @@ def run_plan(fn, plan: dict, limits: dict | None = None, namespace: dict | None 
                 "ok": False,
                 "error": describe_exception(exc),
                 "value": None,
-                "extra": {"traces": ctx.traces()},
+                "extra": {"traces": ctx.traces(), **_calls_of(extra)},
             }
         if ctx.recorders:
             extra["traces"] = ctx.traces()
@@ -182,14 +182,97 @@ def run_plan(fn, plan: dict, limits: dict | None = None, namespace: dict | None 
     return {"ok": True, "value": values, "extra": {"runs": extras}}
 
 
-def _run_call(fn, plan, ctx, lim, extra):
+def _calls_of(extra: dict) -> dict:
+    return {"calls": extra["calls"]} if "calls" in extra else {}
+
+
+def _run_call(fn, plan, ctx, lim, extra, namespace=None):
     args = decode_arg(plan.get("args", []), ctx)
     kwargs = decode_arg(plan.get("kwargs", {}), ctx)
-    result = fn(*args, **kwargs)
+    watch = _Watch(plan.get("watch"), namespace, lim)
+    try:
+        result = fn(*args, **kwargs)
+    finally:
+        calls = watch.stop()
+        if calls is not None:
+            extra["calls"] = calls
     value = encode(result, lim)
     if plan.get("check_unchanged"):  # the grader compares them with what it sent
         extra["args_after"] = [encode(a, lim) for a in args]
     return value
+
+
+#: at most this many calls of a watched function are recorded per case, and this many
+#: characters of them in all (a case's frame stays far below the frame limit)
+WATCH_CALLS = 2_000
+WATCH_CHARS = 2_000_000
+
+
+class _Watch:
+    """Records every call of the graded functions ``names`` (callees of the function a
+    case runs) made while the case runs: the arguments as they were passed, and what
+    came back or what was raised, as plain data (``extra.calls``).  The grader decides
+    from them whether a wrong callee, judged in its own question, is why the caller's
+    case fails (:mod:`grader.engine.judge.specs.callees`)."""
+
+    def __init__(self, names, namespace, lim):
+        self.log: dict = {}
+        self.saved: dict = {}
+        self.chars = 0
+        self.full = False
+        self.ns = namespace
+        if not names or namespace is None:
+            return
+        for name in names:
+            original = namespace.get(name)
+            if callable(original):
+                self.saved[name] = original
+                self.log[name] = []
+                namespace[name] = self._wrap(name, original, lim)
+
+    def _wrap(self, name, original, lim):
+        log = self.log[name]
+
+        def watched(*args, **kwargs):
+            record = None
+            if not self.full:
+                try:
+                    record = [encode(list(args), lim), encode(kwargs, lim)]
+                except ValueTooLarge:
+                    self.full = True
+            try:
+                result = original(*args, **kwargs)
+            except BaseException as exc:
+                if record is not None:
+                    self._add(log, [*record, None, describe_exception(exc)["type"]])
+                raise
+            if record is not None:
+                try:
+                    self._add(log, [*record, encode(result, lim), None])
+                except ValueTooLarge:
+                    self.full = True
+            return result
+
+        watched.__name__ = getattr(original, "__name__", name)
+        watched.__doc__ = getattr(original, "__doc__", None)
+        watched.__wrapped__ = original
+        return watched
+
+    def _add(self, log, record) -> None:
+        size = len(_JSON_DUMPS(record))
+        if len(log) >= WATCH_CALLS or self.chars + size > WATCH_CHARS:
+            self.full = True
+            return
+        self.chars += size
+        log.append(record)
+
+    def stop(self):
+        """Put the functions back; the record (or None when nothing was watched)."""
+        for name, original in self.saved.items():
+            self.ns[name] = original
+        if not self.saved:
+            return None
+        return {"log": self.log, "complete": not self.full}
 
 
 def _run_sequence(fn, plan, ctx, lim):

@@ -35,6 +35,7 @@ from assignments.selfcheck import messages as selfcheck_messages
 from grader.engine import worker
 from grader.engine.judge import check, secret
 from grader.engine.judge.codec import EnvArg, RngArg, decode, encode_arg
+from grader.engine.judge.specs.callees import watching
 
 #: Mixed into every hidden seed.  Changing it changes every hidden case.
 HIDDEN_SALT = 0x5EED_2024_C0DE
@@ -276,9 +277,13 @@ class Spec:
 
     def cases(self, variant: int = 0) -> list[Case]:
         """The question's cases, without any hidden case whose input is a public one
-        (:func:`without_known_inputs`)."""
+        (:func:`without_known_inputs`), each watching the graded callees of the question
+        (:mod:`.callees`)."""
         if variant not in self._cases:
-            self._cases[variant] = without_known_inputs(self.build(variant))
+            cases = without_known_inputs(self.build(variant))
+            for case in cases:  # a graded callee's mistake is charged in its own question
+                watching(self.qid, case)
+            self._cases[variant] = cases
         return self._cases[variant]
 
     def expected(self, variant: int = 0) -> list[Any]:

@@ -1,0 +1,164 @@
+"""Each function is graded on its own: a wrong callee beside a correct caller costs points
+only in the callee's question, the caller keeps full marks and its feedback names the
+callee; a wrong caller beside the same wrong callee still loses points (the attack)."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import grade_cli, notebook, write_class
+from fixtures.variants import MISTAKES
+
+from assignments.questions import NOTEBOOKS, get_question
+from grader.engine.judge.specs.callees import LINKS, MSG_CALLEE_QUESTION, REASON_CALLEE
+
+
+def _mistake(name: str) -> dict[str, str]:
+    return next(m for m in MISTAKES if m.name == name).sources
+
+
+#: correct callers that call their graded callee where the reference computes inline
+CALLING = {
+    "expected_reward_next": """
+def expected_reward_next(p, rewards):
+    p = np.asarray(p, dtype=float)
+    P = transition_probs(p)
+    weighted = (p * np.asarray(rewards, dtype=float)).sum(axis=-1)
+    return np.divide(weighted, P, out=np.zeros_like(P), where=P > 0)
+""",
+    "explore_action": """
+def explore_action(Q, N, s, k):
+    values = [exploration_function(Q[s, a], N[s, a], k) for a in range(Q.shape[1])]
+    return int(np.argmax(values))
+""",
+}
+#: a caller wrong by itself, with the wrong callee beside it: charged all the same
+WRONG_MC_EVALUATE = """
+def mc_evaluate(episodes, gamma=1.0, first_visit=False):
+    total, count = {}, {}
+    for episode in episodes:
+        returns = discounted_returns([step[2] for step in episode], gamma)
+        for (s, *_), G in zip(episode, returns):
+            total[s] = total.get(s, 0.0) + G
+            count[s] = count.get(s, 0) + 1
+    return {s: total[s] / count[s] for s in total}  # ignores first_visit
+"""
+
+#: student -> (topic, sources, the callee charged, its callers that keep full marks)
+STUDENTS = {
+    "wrong_returns": (
+        "direct_evaluation",
+        _mistake("returns_forward_sum"),
+        "direct_evaluation.discounted_returns",
+        ["direct_evaluation.mc_evaluate", "direct_evaluation.mc_evaluate_q"],
+    ),
+    "wrong_td_update": (
+        "td_learning",
+        _mistake("td_no_gamma"),
+        "td_learning.td0_update",
+        ["td_learning.td0_evaluate"],
+    ),
+    "wrong_transition_probs": (
+        "model_based",
+        {**_mistake("sums_wrong_axis"), "expected_reward_next": CALLING["expected_reward_next"]},
+        "model_based.transition_probs",
+        ["model_based.expected_reward_next"],
+    ),
+    "wrong_exploration_function": (
+        "exploration",
+        {
+            "exploration_function": "\ndef exploration_function(u, n, k):\n"
+            "    return u + k / (n + 2)  # the count shifted twice\n",
+            "explore_action": CALLING["explore_action"],
+        },
+        "exploration.exploration_function",
+        ["exploration.explore_action"],
+    ),
+}
+CONTROLS = {
+    # the same callers, with a correct callee: full marks everywhere (honest control)
+    "right_callees": {
+        "model_based": notebook(
+            "model_based",
+            {"expected_reward_next": CALLING["expected_reward_next"]},
+            standalone=False,
+        ),
+        "exploration": notebook(
+            "exploration", {"explore_action": CALLING["explore_action"]}, standalone=False
+        ),
+    },
+    # a wrong caller beside the wrong callee: both charged (attack)
+    "both_wrong": {
+        "direct_evaluation": notebook(
+            "direct_evaluation",
+            {**_mistake("returns_forward_sum"), "mc_evaluate": WRONG_MC_EVALUATE},
+            standalone=False,
+        )
+    },
+}
+
+
+def _qids() -> list[str]:
+    out = set()
+    for _topic, _sources, callee, callers in STUDENTS.values():
+        out |= {callee, *callers}
+    return sorted(out)
+
+
+@pytest.fixture(scope="module")
+def book(tmp_path_factory):
+    root = tmp_path_factory.mktemp("callees")
+    students = {
+        name: {topic: notebook(topic, sources, standalone=False)}
+        for name, (topic, sources, _c, _cs) in STUDENTS.items()
+    }
+    students.update(CONTROLS)
+    subs = write_class(root / "subs", students)
+    return grade_cli(subs, root / "out", "--jobs", "1", "--only", *_qids())
+
+
+def test_every_graded_callee_is_covered():
+    assert {(link.caller, link.callee) for link in LINKS} == {
+        (caller, callee) for _t, _s, callee, callers in STUDENTS.values() for caller in callers
+    }
+
+
+@pytest.mark.parametrize("student", sorted(STUDENTS))
+def test_a_wrong_callee_costs_points_only_in_its_own_question(book, student):
+    _topic, _sources, callee, callers = STUDENTS[student]
+    got = book["students"][student]["questions"]
+    assert got[callee]["points"] < get_question(callee).points
+    name = get_question(callee).name
+    notebook_file = NOTEBOOKS[get_question(callee).topic]
+    for caller in callers:
+        assert got[caller]["points"] == get_question(caller).points, got[caller]
+        assert got[caller]["message"].endswith(
+            MSG_CALLEE_QUESTION.format(callee=name, notebook=notebook_file)
+        )
+        hidden = [c for c in got[caller]["cases"] if not c["public"]]
+        assert any(c["message"] == REASON_CALLEE.format(callee=name) for c in hidden)
+
+
+def test_correct_callers_with_correct_callees_keep_full_marks_and_name_nothing(book):
+    got = book["students"]["right_callees"]["questions"]
+    for qid in (
+        "model_based.expected_reward_next",
+        "exploration.explore_action",
+        "model_based.transition_probs",
+        "exploration.exploration_function",
+    ):
+        assert got[qid]["points"] == get_question(qid).points, got[qid]
+        assert got[qid]["message"] == f"all {len(got[qid]['cases'])} cases passed"
+
+
+def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):
+    got = book["students"]["both_wrong"]["questions"]
+    assert got["direct_evaluation.discounted_returns"]["points"] < 1
+    assert (
+        got["direct_evaluation.mc_evaluate"]["points"]
+        < get_question("direct_evaluation.mc_evaluate").points
+    )
+    # mc_evaluate_q is the reference's: the wrong callee is not charged there
+    assert (
+        got["direct_evaluation.mc_evaluate_q"]["points"]
+        == get_question("direct_evaluation.mc_evaluate_q").points
+    )
