@@ -43,6 +43,26 @@ def mc_evaluate(episodes, gamma=1.0, first_visit=False):
     return {s: total[s] / count[s] for s in total}  # ignores first_visit
 """
 
+INVERTED_EPSILON = _mistake("inverted_epsilon")["epsilon_greedy"]
+#: a q_learning that overrides its callee's answer: too greedy with a right callee
+OVERRIDES_ITS_CALLEE = """
+def q_learning(env, n_episodes, *, alpha, gamma, epsilon, seed):
+    rng = make_rng(seed)
+    Q = np.zeros((env.observation_space.n, env.action_space.n))
+    s, _ = env.reset(seed=seed)
+    for episode in range(n_episodes):
+        if episode > 0:
+            s, _ = env.reset()
+        done = False
+        while not done:
+            a = epsilon_greedy(Q[s], epsilon, rng)
+            if rng.random() < 0.5:
+                a = int(np.argmax(Q[s]))  # not what epsilon_greedy answered
+            s_next, r, terminated, truncated, _ = env.step(a)
+            q_learning_update(Q, s, a, r, s_next, terminated, alpha, gamma)
+            s, done = s_next, terminated or truncated
+    return Q
+"""
 #: student -> (topic, sources, the callee charged, its callers that keep full marks)
 STUDENTS = {
     "wrong_returns": (
@@ -62,6 +82,12 @@ STUDENTS = {
         {**_mistake("sums_wrong_axis"), "expected_reward_next": CALLING["expected_reward_next"]},
         "model_based.transition_probs",
         ["model_based.expected_reward_next"],
+    ),
+    "wrong_epsilon_greedy": (
+        "bandits",
+        {"epsilon_greedy": INVERTED_EPSILON},
+        "bandits.epsilon_greedy",
+        ["q_learning.q_learning", "q_learning.sarsa"],
     ),
     "wrong_exploration_function": (
         "exploration",
@@ -84,6 +110,15 @@ CONTROLS = {
         ),
         "exploration": notebook(
             "exploration", {"explore_action": CALLING["explore_action"]}, standalone=False
+        ),
+    },
+    # a run that overrides what its wrong epsilon_greedy answered: charged (attack)
+    "overrides_its_callee": {
+        "bandits": notebook("bandits", {"epsilon_greedy": INVERTED_EPSILON}),
+        "q_learning": notebook(
+            "q_learning",
+            {"epsilon_greedy": INVERTED_EPSILON, "q_learning": OVERRIDES_ITS_CALLEE},
+            standalone=False,
         ),
     },
     # a wrong caller beside the wrong callee: both charged (attack)
@@ -111,6 +146,10 @@ def book(tmp_path_factory):
         name: {topic: notebook(topic, sources, standalone=False)}
         for name, (topic, sources, _c, _cs) in STUDENTS.items()
     }
+    # the callee of another notebook, pasted into the callers' notebook as it asks
+    students["wrong_epsilon_greedy"]["q_learning"] = notebook(
+        "q_learning", {"epsilon_greedy": INVERTED_EPSILON}, standalone=False
+    )
     students.update(CONTROLS)
     subs = write_class(root / "subs", students)
     return grade_cli(subs, root / "out", "--jobs", "1", "--only", *_qids())
@@ -148,6 +187,13 @@ def test_correct_callers_with_correct_callees_keep_full_marks_and_name_nothing(b
     ):
         assert got[qid]["points"] == get_question(qid).points, got[qid]
         assert got[qid]["message"] == f"all {len(got[qid]['cases'])} cases passed"
+
+
+def test_a_run_not_taking_its_callees_answers_is_still_charged(book):
+    got = book["students"]["overrides_its_callee"]["questions"]
+    assert got["bandits.epsilon_greedy"]["points"] < 1
+    assert got["q_learning.q_learning"]["points"] < get_question("q_learning.q_learning").points
+    assert got["q_learning.sarsa"]["points"] == get_question("q_learning.sarsa").points
 
 
 def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):

@@ -15,7 +15,7 @@ from assignments.questions import QUESTIONS
 from assignments.selfcheck import run_checks
 from assignments.selfcheck.cases import CASES
 from assignments.selfcheck.spec import Expect, Property, Replay
-from grader.engine.judge.specs import get_spec, seeds
+from grader.engine.judge.specs import callees, get_spec, seeds
 from grader.engine.judge.specs.base import Outcome
 from grader.engine.judge.specs.exploration import HINT_SHIFT
 from grader.engine.judge.specs.public import public_plan
@@ -206,7 +206,8 @@ def test_one_public_list_for_the_self_check_and_the_grader(qid):
     shared = _shared(qid)
     assert [c.label for c in grader] == [e.name for e in shared]
     for case, entry in zip(grader, shared, strict=True):
-        inputs = {k: v for k, v in case.plan.items() if k != seeds.KEY}  # the gate's own mark
+        # the gate's own mark, and the callees the worker records (specs/callees.py)
+        inputs = {k: v for k, v in case.plan.items() if k not in (seeds.KEY, callees.WATCH)}
         assert inputs == public_plan(
             entry, unchanged=bool(case.plan.get("check_unchanged")), record=_records(case.plan)
         ), case.label

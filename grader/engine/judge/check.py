@@ -31,6 +31,7 @@ from grader.engine.judge.verdict import (  # noqa: F401  (check.X is the judges'
     MSG_STEP,
     MSG_TYPE,
     MSG_VALUE,
+    REASON_EXACT,
     REASON_MUTATED,
     REASON_OK,
     REASON_RAISED,
@@ -107,7 +108,7 @@ def exact_int(got: Any, want: int, where: str = "result") -> Verdict:
     if got != want:
         return fail(
             MSG_VALUE.format(where=where, want=want, got=got),
-            REASON_VALUE,
+            REASON_EXACT,
             expected=fmt(want),
             got=fmt(got),
         )

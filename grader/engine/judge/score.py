@@ -25,8 +25,11 @@ from grader.engine.judge import check
 from grader.engine.judge.inputs import with_inputs_checked
 from grader.engine.judge.specs import get_spec
 from grader.engine.judge.specs.base import Outcome
+from grader.engine.judge.specs.seeds import REASON_IGNORED
+from grader.engine.judge.specs.traces import stopped_by_grader
 from grader.engine.results import CaseGrade, QuestionGrade
 from grader.engine.sandbox import Limits, QuestionRun
+from grader.engine.worker import DEFAULT_LIMITS
 
 MSG_PASSED = "all {n} cases passed"
 MSG_SOME = "{passed} of {n} cases passed"
@@ -46,6 +49,17 @@ GATE_FACTOR = 0.5
 #: the hidden cases all pass but a public one fails: almost full marks, not full
 PUBLIC_FAILED_FACTOR = 0.9
 MSG_NOT_RUN = "not run ({why})"
+MSG_GATE_WAIVED = (
+    "not judged: no other case passes, so whether another seed changes the result says "
+    "nothing yet; fix those cases first"
+)
+#: the grader's recording environment stopped the run: our stop, with its likely cause
+MSG_STEP_STOP = (
+    "stopped by the grader after {cap} environment steps, far more than a correct run "
+    "takes: do the episodes end (stop when a step returns terminated or truncated), and "
+    "does the behaviour choose its actions as the docstring says?"
+)
+REASON_STEP_STOP = "stopped by the grader after {cap} environment steps (do episodes end?)"
 MSG_UNCHECKABLE = "the result could not be checked ({error}); it is probably of an unexpected type"
 REASON_UNCHECKABLE = "result could not be checked"
 
@@ -87,7 +101,8 @@ def judge_question(q: Question, run: QuestionRun, variant: int = 0) -> QuestionG
     spec = get_spec(q.id)
     cases = spec.cases(variant)
     expected = spec.expected(variant)
-    grades = []
+    grades: list[CaseGrade] = []
+    reasons: dict[int, str] = {}
     for i, case in enumerate(cases):
         frame = run.cases.get(i)
         if frame is None:
@@ -100,16 +115,37 @@ def judge_question(q: Question, run: QuestionRun, variant: int = 0) -> QuestionG
             grades.append(case_grade(case, v, None))
             continue
         outcome = Outcome.from_frame(frame)
-        grades.append(case_grade(case, _judge(case, outcome, expected[i]), outcome))
+        verdict = _judge(case, outcome, expected[i])
+        reasons[len(grades)] = verdict.reason
+        grades.append(case_grade(case, verdict, outcome))
+    _one_cause(reasons, grades)
     return finish(q, grades, run)
 
 
+def _one_cause(reasons: dict[int, str], grades: list[CaseGrade]) -> None:
+    """A gate that fails only because another seed gave the same result is not charged
+    when no other case passes: a result wrong everywhere (an int table of zeros) does
+    not depend on the seed because it is wrong, and that is charged once, in its cases."""
+    others = [g for g in grades if not g.gate]
+    if not others or any(g.passed for g in others):
+        return
+    for i, g in enumerate(grades):
+        if g.gate and not g.passed and reasons.get(i) == REASON_IGNORED:
+            g.score, g.message, g.hint, g.detail = 1.0, MSG_GATE_WAIVED, "", ""
+
+
 def _judge(case, outcome: Outcome, expected: Any) -> check.Verdict:
-    """``case.judge``, which never raises: a value no comparator foresaw fails the case."""
+    """``case.judge``, which never raises: a value no comparator foresaw fails the case.
+    A run the grader's recording environment stopped at its step cap fails as the
+    grader's stop, with its reason (never as an exception of the student's)."""
     try:
-        return case.judge(with_inputs_checked(case.plan, outcome), expected)
+        v = case.judge(with_inputs_checked(case.plan, outcome), expected)
     except Exception as exc:  # noqa: BLE001 -- the value came from the student's code
         return check.fail(MSG_UNCHECKABLE.format(error=type(exc).__name__), REASON_UNCHECKABLE)
+    if not v.passed and not outcome.ok and stopped_by_grader(outcome.extra):
+        cap = f"{DEFAULT_LIMITS['max_trace_steps']:,}"
+        return check.fail(MSG_STEP_STOP.format(cap=cap), REASON_STEP_STOP.format(cap=cap))
+    return v
 
 
 def question_score(grades: list[CaseGrade]) -> float:

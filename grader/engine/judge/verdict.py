@@ -10,6 +10,7 @@ message templates are the constants below, so tests assert the rendered text;
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,6 +40,7 @@ MSG_PARTS = "wrong: {names} (see below)"
 #: ``got`` and ``step`` are accepted by ``format`` and left out on purpose.
 REASON_OK = "passed"
 REASON_VALUE = "wrong value (outside the tolerance)"
+REASON_EXACT = "wrong value (an exact one is expected)"
 REASON_TYPE = "wrong type: expected {want}"
 REASON_SHAPE = "wrong shape: expected {want}"
 REASON_RAISED = "raised {type}"
@@ -176,6 +178,25 @@ def _sorted_items(d: Mapping) -> list:
     return sorted(d.items(), key=lambda kv: _sort_key(kv[0]))
 
 
+HINT_KEY_VALUES = "a key that is missing from a V or Q dict means 0.0: use d.get(key, 0.0)"
+HINT_KEY_OTHER = (
+    "a key the dict does not hold was looked up: check which keys it has (only a V or Q "
+    "table counts a missing key as 0.0)"
+)
+_SUBSCRIPTED = re.compile(r"\b([A-Za-z_][A-Za-z0-9_]*)\s*\[")
+
+
+def _key_error_hint(where: str) -> str:
+    """The KeyError hint that fits what was looked up: ``d.get(key, 0.0)`` only for a
+    value table (a name starting with V or Q in the student's failing line), never for
+    a policy, a model or counts, where 0.0 would be a wrong action or probability."""
+    line = where.splitlines()[-1].split(": ", 1)[-1] if where else ""
+    names = _SUBSCRIPTED.findall(line)
+    if names and all(n[:1] in "VQ" for n in names):
+        return HINT_KEY_VALUES
+    return HINT_KEY_OTHER
+
+
 def raised(error: Mapping[str, Any]) -> Verdict:
     """The verdict for a case whose call raised."""
     etype, message = str(error.get("type", "Exception")), str(error.get("message", ""))
@@ -189,7 +210,7 @@ def raised(error: Mapping[str, Any]) -> Verdict:
     if etype == "NotImplementedError":
         hint = "a function it calls is still a stub: implement that one first"
     elif etype == "KeyError":
-        hint = "a key that is missing from a dict means 0.0: use d.get(key, 0.0)"
+        hint = _key_error_hint(where)
     elif etype == "ValueTooLarge":
         hint = "the result is far larger than expected"
     return fail(text, REASON_RAISED.format(type=etype), hint=hint)

@@ -204,8 +204,8 @@ def _run_call(fn, plan, ctx, lim, extra, namespace=None):
 
 #: at most this many calls of a watched function are recorded per case, and this many
 #: characters of them in all (a case's frame stays far below the frame limit)
-WATCH_CALLS = 2_000
-WATCH_CHARS = 2_000_000
+WATCH_CALLS = 30_000
+WATCH_CHARS = 3_000_000
 
 
 class _Watch:

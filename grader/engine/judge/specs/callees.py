@@ -48,6 +48,10 @@ MSG_CALLEE_QUESTION = (
 )
 
 
+#: the plan's key naming the functions the worker records while the case runs
+WATCH = "watch"
+
+
 @dataclass(frozen=True)
 class Link:
     """A graded caller, the graded callee it may call, and the reference caller written
@@ -150,6 +154,9 @@ LINKS: tuple[Link, ...] = (
         "exploration.exploration_function",
         (_explore_each_over, _explore_rows_over),
     ),
+    # judged by their runs (specs/q_learning.py): the behaviour part asks :func:`followed`
+    Link("q_learning.q_learning", "bandits.epsilon_greedy", ()),
+    Link("q_learning.sarsa", "bandits.epsilon_greedy", ()),
 )
 
 
@@ -237,7 +244,7 @@ def expectation_with(link: Link, log: list, case) -> tuple[bool, Any]:
     ``(True, value)``, ``(True, CalleeRaised(type))`` when that callee raised on a call
     the reference makes too, or the reference raised ``type`` on what it returned (an
     array of the wrong shape), or ``(False, None)`` when the record does not answer it."""
-    plan = {k: v for k, v in case.plan.items() if k != "watch"}
+    plan = {k: v for k, v in case.plan.items() if k != WATCH}
     for over in link.over:
         try:
             fn = over(_Table(log))
@@ -295,10 +302,13 @@ def watching(caller: str, case) -> None:
     ``caller``, and judge it so that, where it fails, it passes when the student's
     callee is the cause (the caller is right for the values that callee returned)."""
     links = links_of(caller)
-    if not links or case.plan.get("kind") != "call":
+    if not links or case.plan.get("kind") != "call" or case.plan.get("times", 1) != 1:
         return
     judge = case.judge
-    case.plan = {**case.plan, "watch": sorted({link.name for link in links})}
+    case.plan = {**case.plan, WATCH: sorted({link.name for link in links})}
+    links = [link for link in links if link.over]  # the others: their spec asks followed()
+    if not links:
+        return
 
     def judged(outcome, expected):
         verdict = judge(outcome, expected)
@@ -319,14 +329,19 @@ def watching(caller: str, case) -> None:
             else:
                 same = outcome.ok and judge(outcome, alt).passed
             if same:
-                return check.Verdict(
-                    1.0,
-                    MSG_CALLEE.format(callee=link.name, notebook=link.notebook),
-                    REASON_CALLEE.format(callee=link.name),
-                )
+                return credited(link)
         return verdict
 
     case.judge = judged
+
+
+def credited(link: Link) -> check.Verdict:
+    """A case (or part) that passes because its only fault is the callee's."""
+    return check.Verdict(
+        1.0,
+        MSG_CALLEE.format(callee=link.name, notebook=link.notebook),
+        REASON_CALLEE.format(callee=link.name),
+    )
 
 
 def name_callees(qid: str, grade) -> None:
@@ -336,5 +351,82 @@ def name_callees(qid: str, grade) -> None:
             MSG_CALLEE.format(callee=link.name, notebook=link.notebook),
             REASON_CALLEE.format(callee=link.name),
         )
-        if any(c.message in marks or c.detail in marks for c in grade.cases):
+        texts = [t for c in grade.cases for t in (c.message, c.detail)] + [
+            p.get("message") for c in grade.cases for p in c.parts if isinstance(p, dict)
+        ]
+        if any(t in marks for t in texts):
             grade.message += MSG_CALLEE_QUESTION.format(callee=link.name, notebook=link.notebook)
+
+
+def followed(
+    caller: str, extra: Any, actions: list[int], rows: Any, eps: float, episodes: int
+) -> Link | None:
+    """The epsilon-greedy callee of ``caller`` when the run asked it for every action it
+    took, with the Q row of the table its own update built at that step and the case's
+    epsilon, and took what it answered (calls whose answer was not taken, such as SARSA's
+    after the last step of an episode, are allowed, one per episode and one more): then
+    the actions are the callee's, and a behaviour that is not epsilon-greedy is its
+    mistake, charged in its own question.  A record cut short (a run of more calls than
+    the worker keeps) must cover at least :data:`FOLLOWED_PREFIX` steps."""
+    calls = extra.get("calls") if isinstance(extra, dict) else None
+    if not isinstance(calls, dict):
+        return None
+    complete = calls.get("complete") is True
+    log_of = calls.get("log")
+    for link in links_of(caller):
+        log = log_of.get(link.name) if isinstance(log_of, dict) else None
+        if not isinstance(log, list):
+            continue
+        skips = max(len(log) - len(actions), 0) if complete else episodes + 1
+        matched = _asked_for_each(log, actions, rows, eps, min(skips, episodes + 1), complete)
+        if matched == len(actions) or (not complete and matched >= FOLLOWED_PREFIX):
+            return link
+    return None
+
+
+#: the steps a cut-short record of callee calls must cover to show the run followed it
+FOLLOWED_PREFIX = 5_000
+
+
+def _asked_for_each(
+    log: list, actions: list[int], rows: Any, eps: float, skips_left: int, complete: bool
+) -> int:
+    """How many of the first actions were each the answer of a call with their row and
+    epsilon, in order, with at most ``skips_left`` answers not taken (-1 when one was
+    not)."""
+    rows = np.asarray(rows, dtype=float)
+    if len(actions) == 0 or rows.shape[0] != len(actions):
+        return -1
+    j = 0
+    for t, a in enumerate(actions):
+        while j < len(log):
+            record = log[j]
+            j += 1
+            if _asked(record, rows[t], eps, a):
+                break
+            skips_left -= 1
+            if skips_left < 0:
+                return -1
+        else:
+            return -1 if complete else t
+    return len(actions)
+
+
+def _asked(record: Any, row: np.ndarray, eps: float, action: int) -> bool:
+    try:
+        args, kwargs, result, raised = record
+        Q = args[0] if len(args) > 0 else kwargs["Q"]
+        epsilon = args[1] if len(args) > 1 else kwargs["epsilon"]
+        Q = np.asarray(Q, dtype=float)
+    except (TypeError, ValueError, KeyError, IndexError):
+        return False
+    return (
+        raised is None
+        and isinstance(result, int | np.integer)
+        and not isinstance(result, bool)
+        and int(result) == action
+        and isinstance(epsilon, numbers.Real)
+        and float(epsilon) == float(eps)
+        and Q.shape == row.shape
+        and bool(np.allclose(Q, row, rtol=1e-7, atol=1e-9))
+    )

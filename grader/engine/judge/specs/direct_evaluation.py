@@ -62,6 +62,13 @@ def _discounted_returns(variant: int) -> list[Case]:
                 "hidden", call(rewards, gamma), judge, hidden_label=f"{n} rewards, gamma = {gamma}"
             )
         )
+    # "a list or array": arrays too (``if not rewards:`` raises on one)
+    floats = np.round(rng.normal(size=7), 3)
+    cases.append(
+        Case("hidden", call(floats, 0.9), judge, hidden_label="a float array of 7 rewards")
+    )
+    ints = rng.integers(-3, 4, size=5)
+    cases.append(Case("hidden", call(ints, 0.5), judge, hidden_label="an int array of 5 rewards"))
     return cases
 
 

@@ -128,6 +128,25 @@ def _explore_action(variant: int) -> list[Case]:
             )
         )
         made += 1
+    # "ties go to the lowest index", for ties among 3 to 5 actions in several cases: a
+    # random choice among the tied (np.random.choice, rng.choice) lands on the lowest
+    # of all of them only by chance, (1/3)^6 or less
+    for tied in (3, 3, 4, 4, 5, 5):
+        A = tied + int(rng.integers(0, 2))
+        Q = np.round(rng.normal(size=(2, A)), 2)
+        N = rng.integers(0, 6, size=(2, A)).astype(float)
+        s, k = int(rng.integers(2)), float(np.round(rng.uniform(0.5, 3), 1))
+        where = np.sort(rng.choice(A, size=tied, replace=False))
+        top = float(np.max(Q[s] + k / (N[s] + 1))) + 1.0
+        Q[s, where], N[s, where] = top - k, 0.0  # f = Q + k / (N + 1) = top for each
+        cases.append(
+            Case(
+                "hidden",
+                call(Q, N, s, k),
+                judge_for(),
+                hidden_label=f"{A} actions, {tied} of them tied",
+            )
+        )
     return cases
 
 
@@ -189,6 +208,20 @@ def _ucb_action(variant: int) -> list[Case]:
                 hidden_label=f"{k} arms" + (", one untried" if made == 0 else ""),
             )
         )
+        made += 1
+    # "ln t": inputs where ln(t - 1) (the count before this step) or ln(t + 1) would
+    # choose another arm, at small t where the two differ most
+    made = 0
+    while made < 3:
+        k = int(rng.integers(3, 6))
+        N = rng.integers(1, 4, size=k)
+        Q = np.round(rng.normal(scale=0.3, size=k), 2)
+        t, c = int(N.sum()) + 1, float(np.round(rng.uniform(0.5, 2), 1))
+        scores = Q + c * np.sqrt(np.log(t) / N)
+        others = {int(np.argmax(Q + c * np.sqrt(np.log(t2) / N))) for t2 in (t - 1, t + 1)}
+        if not _clear_argmax(scores) or int(np.argmax(scores)) in others:
+            continue
+        cases.append(Case("hidden", call(Q, N, t, c), judge, hidden_label=f"{k} arms, a small t"))
         made += 1
     return cases
 

@@ -156,6 +156,21 @@ def _sample_cases(qid: str, variant: int) -> list[Case]:
             hidden_label="9 float samples",
         )
     )
+    # "a list or an array": int arrays, as the notebook's own survey passes them (a mean
+    # kept in the array's int type, statistics.mean's, would be truncated)
+    for n in (5, 11):
+        ints = rng.integers(18, 30, size=n)
+        while float(ints.mean()).is_integer():
+            ints = rng.integers(18, 30, size=n)
+        cases.append(Case("hidden", call(ints), judge, hidden_label=f"an int array of {n} samples"))
+    cases.append(
+        Case(
+            "hidden",
+            call(np.round(rng.normal(size=6), 2)),
+            judge,
+            hidden_label="a float array of 6 samples",
+        )
+    )
     return cases
 
 

@@ -79,15 +79,20 @@ def _selected(judge: Judge, select: Callable[[Any], Any]) -> Judge:
             except Exception as error:  # noqa: BLE001 -- the result is not of the form asked
                 return check.fail(
                     MSG_UNREADABLE.format(error=f"{type(error).__name__}: {error}"),
-                    check.REASON_VALUE,
+                    REASON_UNREADABLE,
                 )
-            outcome = Outcome(True, value, outcome.extra, None, outcome.secs)
+            selected = Outcome(True, value, outcome.extra, None, outcome.secs)
+            verdict = judge(selected, expected)
+            if verdict.got:  # what the function returned, not the part compared
+                verdict.got = check.fmt(outcome.value)
+            return verdict
         return judge(outcome, expected)
 
     return run
 
 
 MSG_UNREADABLE = "cannot read the result: {error}"
+REASON_UNREADABLE = "the result is not of the form asked"
 
 
 def selfcheck_public(

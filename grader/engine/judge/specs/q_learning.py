@@ -23,7 +23,7 @@ import numpy as np
 from assignments.selfcheck.spec import Property
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import stats, traces
+from grader.engine.judge.specs import callees, stats, traces
 from grader.engine.judge.specs.base import (
     Case,
     Outcome,
@@ -109,7 +109,7 @@ def _argmax_compare(got, Q: np.ndarray) -> check.Verdict:
             best = np.flatnonzero(Q[s] == Q[s].max()).tolist()
             return check.fail(
                 f"state {s}: action {a} is not greedy (greedy: {best}, Q[{s}] = {check.fmt(Q[s])})",
-                check.REASON_VALUE,
+                "an action that is not greedy",
             )
     return check.ok(message="an argmax action in every state")
 
@@ -255,9 +255,28 @@ def learning_judge(
     rule: str,
     value_check: str | None,
 ):
+    caller = "q_learning.q_learning" if rule == "Q-learning" else "q_learning.sarsa"
+
+    def stopped(outcome: Outcome) -> check.Verdict | None:
+        """A run the grader stopped at its cap because its epsilon_greedy, which it asked
+        with the reference rule's Q rows and followed, does not explore as it should."""
+        trace = traces.get_trace(outcome.extra, stopped=True)
+        if isinstance(trace, check.Verdict):
+            return None
+        shape = traces.model(env)[0].shape[:2]
+        replay = traces.replay_q if rule == "Q-learning" else traces.replay_sarsa
+        _Q, rows = replay(trace, shape, alpha, gamma)
+        flags, probs = epsilon_greedy_probe(trace, rows, eps)
+        if traces.greedy_rate(trace, flags, probs, eps).passed:
+            return None
+        actions = [st[1] for st in trace.steps]
+        link = callees.followed(caller, outcome.extra, actions, rows, eps, len(trace.resets))
+        return callees.credited(link) if link is not None else None
+
     def judge(outcome: Outcome, expected) -> check.Verdict:
         if not outcome.ok:
-            return check.raised(outcome.error or {})
+            credit = stopped(outcome) if traces.stopped_by_grader(outcome.extra) else None
+            return credit or check.raised(outcome.error or {})
         trace = traces.get_trace(outcome.extra)
         if isinstance(trace, check.Verdict):
             return trace
@@ -281,6 +300,7 @@ def learning_judge(
             ]
         first = replays[0]()
         parts = []
+        link = None
         v = traces.table_verdict(outcome.value, first[0], "Q", rule, len(trace.steps))
         v.label = "update rule"
         parts.append((3.0, v))
@@ -292,6 +312,12 @@ def learning_judge(
         else:
             flags, probs = epsilon_greedy_probe(trace, own[0], eps)
             v = traces.greedy_rate(trace, flags, probs, eps)
+            if not v.passed:  # the run took what its epsilon_greedy answered: its mistake
+                actions = [st[1] for st in trace.steps]
+                link = callees.followed(
+                    caller, outcome.extra, actions, own[0], eps, len(trace.resets)
+                )
+                v = callees.credited(link) if link is not None else v
             if own[1]:
                 v.message += traces.MSG_OWN_TABLES
         v.label = "behaviour"
@@ -302,6 +328,8 @@ def learning_judge(
         if value_check is not None:
             slack = OPTIMAL_SLACK.get(env.env_id, 0.0) if value_check == "optimal" else 1e9
             v = traces.greedy_policy_check(outcome.value, env, gamma, slack)
+            if not v.passed and link is not None:  # explored as its callee chose
+                v = callees.credited(link)
             v.label = "greedy policy"
             parts.append((2.0, v))
         return check.combine(parts)

@@ -83,8 +83,18 @@ MSG_V_PI = (
 )
 
 
-def get_trace(extra: Any) -> Trace | check.Verdict:
-    """The first recorded environment of a case, validated as plain ints and floats."""
+def stopped_by_grader(extra: Any) -> bool:
+    """Did the grader's recording environment stop the run at its step cap?  (What the
+    grader's own wrapper recorded, not what the student's code says.)"""
+    traces = extra.get("traces") if isinstance(extra, dict) else None
+    return isinstance(traces, list) and any(
+        isinstance(t, dict) and t.get("overflow") is True for t in traces
+    )
+
+
+def get_trace(extra: Any, stopped: bool = False) -> Trace | check.Verdict:
+    """The first recorded environment of a case, validated as plain ints and floats
+    (``stopped``: also the steps of a run the grader stopped at its cap)."""
     traces = extra.get("traces") if isinstance(extra, dict) else None
     if not isinstance(traces, list) or not traces or not isinstance(traces[0], dict):
         return check.fail(MSG_NO_STEPS, "no environment steps")
@@ -99,7 +109,7 @@ def get_trace(extra: Any) -> Trace | check.Verdict:
         return check.fail(
             "the recording of the environment could not be read", "unreadable recording"
         )
-    if raw.get("overflow"):
+    if raw.get("overflow") and not stopped:
         return check.fail("far more steps than expected were taken", "too many steps")
     if not steps:
         return check.fail(MSG_NO_STEPS, "no environment steps")
