@@ -23,7 +23,7 @@ import numpy as np
 from assignments.selfcheck.spec import Property
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import callees, stats, traces
+from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
     Case,
     Outcome,
@@ -40,7 +40,6 @@ from grader.engine.judge.specs.public import grader_arg, selfcheck_public
 
 VI_TOL = {"rtol": 1e-5, "atol": 1e-5}
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
-GREEDY_TOL = 1e-9  #: actions whose Q is within this of the max count as greedy
 #: how far below the optimum the greedy policy's start value may be
 OPTIMAL_SLACK = {"CliffWalking-v1": 1e-6}
 
@@ -232,19 +231,6 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
 
 
 # ------------------------------------------------------------------------ learning
-def epsilon_greedy_probe(trace: traces.Trace, Q_before: list[np.ndarray], eps: float):
-    """Per step: was the action greedy, and with which probability epsilon-greedy is."""
-    if not trace.steps:  # (the replays give one row per step)
-        return [], []
-    rows = np.asarray(Q_before, dtype=float)  # all steps at once: a row per step
-    acts = np.fromiter((st[1] for st in trace.steps), dtype=np.int64, count=len(trace.steps))
-    greedy = rows >= rows.max(axis=1, keepdims=True) - GREEDY_TOL
-    g = greedy.sum(axis=1)
-    flags = greedy[np.arange(len(acts)), acts].tolist()
-    probs = ((1 - eps) + eps * g / rows.shape[1]).tolist()
-    return flags, probs
-
-
 def learning_judge(
     env: EnvArg,
     n: int,
@@ -257,25 +243,11 @@ def learning_judge(
 ):
     caller = "q_learning.q_learning" if rule == "Q-learning" else "q_learning.sarsa"
 
-    def stopped(outcome: Outcome) -> check.Verdict | None:
-        """A run the grader stopped at its cap because its epsilon_greedy, which it asked
-        with the reference rule's Q rows and followed, does not explore as it should."""
-        trace = traces.get_trace(outcome.extra, stopped=True)
-        if isinstance(trace, check.Verdict):
-            return None
-        shape = traces.model(env)[0].shape[:2]
-        replay = traces.replay_q if rule == "Q-learning" else traces.replay_sarsa
-        _Q, rows = replay(trace, shape, alpha, gamma)
-        flags, probs = epsilon_greedy_probe(trace, rows, eps)
-        if traces.greedy_rate(trace, flags, probs, eps).passed:
-            return None
-        actions = [st[1] for st in trace.steps]
-        link = callees.followed(caller, outcome.extra, actions, rows, eps, len(trace.resets))
-        return callees.credited(link) if link is not None else None
-
     def judge(outcome: Outcome, expected) -> check.Verdict:
         if not outcome.ok:
-            credit = stopped(outcome) if traces.stopped_by_grader(outcome.extra) else None
+            credit = None
+            if traces.stopped_by_grader(outcome.extra):
+                credit = callee_runs.stopped(caller, outcome, env, alpha, gamma, eps, rule)
             return credit or check.raised(outcome.error or {})
         trace = traces.get_trace(outcome.extra)
         if isinstance(trace, check.Verdict):
@@ -310,11 +282,11 @@ def learning_judge(
         if own is None:
             v = traces.not_judged()
         else:
-            flags, probs = epsilon_greedy_probe(trace, own[0], eps)
+            flags, probs = callee_runs.epsilon_greedy_probe(trace, own[0], eps)
             v = traces.greedy_rate(trace, flags, probs, eps)
             if not v.passed:  # the run took what its epsilon_greedy answered: its mistake
                 actions = [st[1] for st in trace.steps]
-                link = callees.followed(
+                link = callee_runs.followed(
                     caller, outcome.extra, actions, own[0], eps, len(trace.resets)
                 )
                 v = callees.credited(link) if link is not None else v

@@ -1,0 +1,129 @@
+"""A run's graded callee, judged from the run: did the run take what its epsilon-greedy
+callee answered?  (:mod:`.callees` for the rule; this module for the learning runs.)
+
+``q_learning`` and ``sarsa`` are judged by their recorded runs (:mod:`.traces`), not
+against a reference value, so a wrong ``epsilon_greedy`` shows in their behaviour.
+The worker records every call of it during the run; when every action the run took was
+the answer of a call asked with the Q row the run's own update had built at that step
+and the case's epsilon (:func:`followed`), the actions are the callee's, and a behaviour
+that is not epsilon-greedy, a greedy policy that explored too little or a run the grader
+stopped at its step cap is the callee's mistake, charged in its own question.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+
+from grader.engine.judge import check
+from grader.engine.judge.specs import traces
+from grader.engine.judge.specs.callees import Link, credited, links_of
+
+GREEDY_TOL = 1e-9  #: actions whose Q is within this of the max count as greedy
+
+
+def epsilon_greedy_probe(trace: traces.Trace, Q_before: list[np.ndarray], eps: float):
+    """Per step: was the action greedy, and with which probability epsilon-greedy is."""
+    if not trace.steps:  # (the replays give one row per step)
+        return [], []
+    rows = np.asarray(Q_before, dtype=float)  # all steps at once: a row per step
+    acts = np.fromiter((st[1] for st in trace.steps), dtype=np.int64, count=len(trace.steps))
+    greedy = rows >= rows.max(axis=1, keepdims=True) - GREEDY_TOL
+    g = greedy.sum(axis=1)
+    flags = greedy[np.arange(len(acts)), acts].tolist()
+    probs = ((1 - eps) + eps * g / rows.shape[1]).tolist()
+    return flags, probs
+
+
+def stopped(caller: str, outcome, env, alpha: float, gamma: float, eps: float, rule: str):
+    """A run the grader stopped at its cap because its epsilon_greedy, which it asked
+    with the reference rule's Q rows and followed, does not explore as it should: the
+    credited verdict, or None."""
+    trace = traces.get_trace(outcome.extra, stopped=True)
+    if isinstance(trace, check.Verdict):
+        return None
+    shape = traces.model(env)[0].shape[:2]
+    replay = traces.replay_q if rule == "Q-learning" else traces.replay_sarsa
+    _Q, rows = replay(trace, shape, alpha, gamma)
+    flags, probs = epsilon_greedy_probe(trace, rows, eps)
+    if traces.greedy_rate(trace, flags, probs, eps).passed:
+        return None
+    actions = [st[1] for st in trace.steps]
+    link = followed(caller, outcome.extra, actions, rows, eps, len(trace.resets))
+    return credited(link) if link is not None else None
+
+
+def followed(
+    caller: str, extra: Any, actions: list[int], rows: Any, eps: float, episodes: int
+) -> Link | None:
+    """The epsilon-greedy callee of ``caller`` when the run asked it for every action it
+    took, with the Q row of the table its own update built at that step and the case's
+    epsilon, and took what it answered (calls whose answer was not taken, such as SARSA's
+    after the last step of an episode, are allowed, one per episode and one more): then
+    the actions are the callee's, and a behaviour that is not epsilon-greedy is its
+    mistake, charged in its own question.  A record cut short (a run of more calls than
+    the worker keeps) must cover at least :data:`FOLLOWED_PREFIX` steps."""
+    calls = extra.get("calls") if isinstance(extra, dict) else None
+    if not isinstance(calls, dict):
+        return None
+    complete = calls.get("complete") is True
+    log_of = calls.get("log")
+    for link in links_of(caller):
+        log = log_of.get(link.name) if isinstance(log_of, dict) else None
+        if not isinstance(log, list):
+            continue
+        skips = max(len(log) - len(actions), 0) if complete else episodes + 1
+        matched = _asked_for_each(log, actions, rows, eps, min(skips, episodes + 1), complete)
+        if matched == len(actions) or (not complete and matched >= FOLLOWED_PREFIX):
+            return link
+    return None
+
+
+#: the steps a cut-short record of callee calls must cover to show the run followed it
+FOLLOWED_PREFIX = 5_000
+
+
+def _asked_for_each(
+    log: list, actions: list[int], rows: Any, eps: float, skips_left: int, complete: bool
+) -> int:
+    """How many of the first actions were each the answer of a call with their row and
+    epsilon, in order, with at most ``skips_left`` answers not taken (-1 when one was
+    not)."""
+    rows = np.asarray(rows, dtype=float)
+    if len(actions) == 0 or rows.shape[0] != len(actions):
+        return -1
+    j = 0
+    for t, a in enumerate(actions):
+        while j < len(log):
+            record = log[j]
+            j += 1
+            if _asked(record, rows[t], eps, a):
+                break
+            skips_left -= 1
+            if skips_left < 0:
+                return -1
+        else:
+            return -1 if complete else t
+    return len(actions)
+
+
+def _asked(record: Any, row: np.ndarray, eps: float, action: int) -> bool:
+    try:
+        args, kwargs, result, raised = record
+        Q = args[0] if len(args) > 0 else kwargs["Q"]
+        epsilon = args[1] if len(args) > 1 else kwargs["epsilon"]
+        Q = np.asarray(Q, dtype=float)
+    except (TypeError, ValueError, KeyError, IndexError):
+        return False
+    return (
+        raised is None
+        and isinstance(result, int | np.integer)
+        and not isinstance(result, bool)
+        and int(result) == action
+        and isinstance(epsilon, numbers.Real)
+        and float(epsilon) == float(eps)
+        and Q.shape == row.shape
+        and bool(np.allclose(Q, row, rtol=1e-7, atol=1e-9))
+    )
