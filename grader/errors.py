@@ -74,3 +74,8 @@ class ReleaseError(GraderError):
 
 class ReadableSubmissionsError(GraderError):
     """At the ``uid`` level the submissions folder must not be readable by other users."""
+
+
+class ReadableGraderFilesError(GraderError):
+    """At the ``uid`` level the reference, the grader, its cache and the course secret
+    must not be readable by other users."""

@@ -10,7 +10,10 @@ not, why (``python -m grader doctor`` prints it).
 
 from __future__ import annotations
 
+import ast
+import glob
 import os
+import re
 import shutil
 
 from assignments.questions import get_question
@@ -19,7 +22,12 @@ from grader.engine.judge.score import empty
 from grader.engine.results import GRADER_ERROR, MSG_GRADER_ERROR, QuestionGrade, StudentGrade
 from grader.engine.sandbox import LEVELS, NAMESPACE, PROCESS, UID, Sandbox, WorkerStartError
 from grader.engine.sandbox.interpreter import blocked_for_others, worker_python
-from grader.errors import CanaryError, IsolationFallbackError, ReadableSubmissionsError
+from grader.errors import (
+    CanaryError,
+    IsolationFallbackError,
+    ReadableGraderFilesError,
+    ReadableSubmissionsError,
+)
 
 MSG_CANARY = (
     "the sandbox does not work at the {level!r} isolation level: {why}. Nothing was "
@@ -78,11 +86,100 @@ def canary_failure(sandbox: Sandbox) -> str | None:
 
 
 def run_canary(sandbox: Sandbox) -> None:
-    """Raise :class:`CanaryError` unless a trivial plan runs at ``sandbox.level``."""
+    """Raise :class:`CanaryError` unless a trivial plan runs at ``sandbox.level``, and
+    :class:`ReadableGraderFilesError` if, at the ``uid`` level, the sandbox uid could
+    read what the grader keeps from students (:func:`refuse_readable_grader_files`)."""
     why = canary_failure(sandbox)
     if why is not None:
         others = " or ".join(f"'{lv}'" for lv in LEVELS if lv != sandbox.level)
         raise CanaryError(MSG_CANARY.format(level=sandbox.level, why=why, others=others))
+    refuse_readable_grader_files(sandbox)
+
+
+MSG_READABLE_GRADER = (
+    "at the uid level a student's code runs as another user on this machine, and "
+    "{path} ({what}) can be read by every user: a student's code could read it and run "
+    "or copy the reference. Make it root-only (chmod -R go-rwx {top}; the Gradescope "
+    "setup.sh does) or grade at the namespace level (--isolation namespace)"
+)
+#: files looked at per folder at most (a readable one is found among the first)
+MAX_FILES_LOOKED_AT = 5000
+
+
+def _editable_roots(folders: list[str]) -> list[str]:
+    """The folders an editable install maps packages to (its ``__editable__`` import
+    finder's ``MAPPING``, the paths its ``.pth`` files add), found in ``folders``, which
+    the sandbox uid reads: a worker can import or open what they name."""
+    out: list[str] = []
+    for folder in folders:
+        for path in glob.glob(os.path.join(glob.escape(folder), "__editable__*")):
+            try:
+                text = open(path, encoding="utf-8", errors="replace").read(200_000)  # noqa: SIM115
+            except OSError:
+                continue
+            found = re.search(r"^MAPPING\b[^=]*=\s*(\{.*?\})\s*$", text, re.M)
+            with_mapping: object = {}
+            if found:
+                try:
+                    with_mapping = ast.literal_eval(found.group(1))
+                except (ValueError, SyntaxError):
+                    with_mapping = {}
+            if isinstance(with_mapping, dict):
+                out += [v for v in with_mapping.values() if isinstance(v, str)]
+            if path.endswith(".pth"):
+                out += [line.strip() for line in text.splitlines() if line.startswith("/")]
+    return out
+
+
+def readable_grader_files(sandbox: Sandbox) -> list[tuple[str, str, str]]:
+    """What the grader keeps from students that every user can read: ``(file, what,
+    top folder)`` for the first readable file of the reference and the grader (where
+    they are imported from, and where any editable install maps them), the cache of
+    expected values and the course secret."""
+    from grader.engine.judge import secret
+    from grader.engine.judge.specs.base import cache_dir
+    from grader.engine.sandbox.jail import _package_dirs
+
+    tops = [(d, "the reference or the grader") for d in _package_dirs("solutions", "grader")]
+    for root in _editable_roots(sandbox.sys_path_for(UID)[1:]):
+        for name in ("solutions", "grader"):
+            for cand in (root, os.path.join(root, name)):
+                if os.path.basename(cand) == name and os.path.isdir(cand):
+                    tops.append((os.path.realpath(cand), "mapped by an editable install"))
+    tops.append((str(cache_dir()), "the cache of expected values"))
+    if not os.environ.get(secret.ENV_SECRET):
+        tops.append((str(secret.secret_path()), "the course secret"))
+    found, seen = [], set()
+    for top, what in tops:
+        if top in seen or not os.path.exists(top):
+            continue
+        seen.add(top)
+        files = [top] if os.path.isfile(top) else []
+        for folder, _, names in os.walk(top) if not files else ():
+            files += [os.path.join(folder, n) for n in names]
+            if len(files) >= MAX_FILES_LOOKED_AT:
+                break
+        for path in files:
+            try:
+                readable = blocked_for_others(path, "r") is None
+            except OSError:
+                continue
+            if readable:
+                found.append((path, what, top))
+                break
+    return found
+
+
+def refuse_readable_grader_files(sandbox: Sandbox) -> None:
+    """At the ``uid`` level, stop before anyone is graded if the sandbox uid could read
+    the reference, the grader, the cache or the secret (the namespace level never
+    shows them to a worker)."""
+    if sandbox.level != UID:
+        return
+    found = readable_grader_files(sandbox)
+    if found:
+        path, what, top = found[0]
+        raise ReadableGraderFilesError(MSG_READABLE_GRADER.format(path=path, what=what, top=top))
 
 
 def unavailable(level: str) -> str | None:

@@ -2,9 +2,10 @@
 
 :func:`grade_notebook` decides the static statuses first (a stub or a missing
 function is ``not_attempted`` without running anything), runs the rest in two
-workers (the public cases in one, the hidden ones in the other:
-:mod:`grader.engine.shares`), judges every case (:mod:`grader.engine.judge.score`) and says so
-when a failing function calls another graded function that fails too.
+workers (the public cases in one, the hidden ones in the other, and where a question
+has a reproducibility gate a third, the echo: :mod:`grader.engine.shares`), judges
+every case (:mod:`grader.engine.judge.score`) and says so when a failing function
+calls another graded function that fails too.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from grader.engine.extract import Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
 from grader.engine.judge.specs import get_spec, seeds
+from grader.engine.judge.specs.base import Spec, _cache_path, run_reference
 from grader.engine.results import NotebookGrade, QuestionGrade
 from grader.engine.sandbox import Sandbox
 
@@ -145,17 +147,22 @@ def grade_notebook(
             for st in ext.statements
             if not (replaced & set(st["names"]) and _is_stub_statement(ext, st))
         ]
-        public, hidden, where = [], [], {}
+        public, hidden, echo, where = [], [], [], {}
         offset = seeds.offset_for(json.dumps(statements, sort_keys=True, default=str))
         for q in to_run:
-            cases = get_spec(q.id).cases()
+            spec = get_spec(q.id)
+            cases = spec.cases()
             plan = {"qid": q.id, "kind": q.kind, "name": q.name, "cases": [c.plan for c in cases]}
             p_plan, h_plan, where[q.id] = shares.split(plan, cases, offset)
             public.append(p_plan)
             if h_plan is not None:
                 hidden.append(h_plan)
+            pool = _seed_dependent(spec) if where[q.id].gates else []
+            e_plan = shares.echo(plan, where[q.id], offset, pool)
+            if e_plan is not None:
+                echo.append(e_plan)
         limits = {q.id: q.time_limit for q in to_run}
-        p_run, h_run = sandbox.run_apart(statements, public, hidden, limits)
+        p_run, h_run, e_run = sandbox.run_apart(statements, public, hidden, limits, echo=echo)
         notes += _notes_of_run(p_run.notes)  # the hidden worker's notes are never shown
         failed = _failed_statements(ext, p_run.notes)
         for q in to_run:
@@ -165,12 +172,21 @@ def grade_notebook(
                 p_run.questions.get(q.id),
                 h_run.questions.get(q.id),
                 q.time_limit,
+                e_run.questions.get(q.id),
             )
             grades[q.id] = judge_question(q, run)
             _explain_failed_statement(ext, q, grades[q.id], failed)
     _explain_knock_on(ext, questions, grades)
     ordered = {q.id: grades[q.id] for q in questions}
     return NotebookGrade(tnb.topic, tnb.file, ordered, notes)
+
+
+def _seed_dependent(spec: Spec) -> list[int]:
+    """The hidden cases the echo may run (:func:`.seeds.seed_dependent`), cached beside
+    the question's expected values."""
+    path = _cache_path(spec, 0, spec.cases())
+    cache = path.with_name(path.stem + "-seeded.json") if path is not None else None
+    return seeds.seed_dependent(spec, run_reference, cache)
 
 
 def _is_stub_statement(ext: Extraction, st: dict) -> bool:

@@ -7,7 +7,10 @@ a process whose text the student reads, and no memo within one process passes a
 gate.  What comes back from ``H`` is kept as values only (:func:`quiet`): its
 exception messages, tracebacks, printed output, notes and crash details are
 replaced by fixed sentences, and an exception's type is kept only when it is one
-of Python's own.  :func:`merge` puts both back under the spec's case indexes.
+of Python's own.  A third worker, the echo (``E``, :func:`echo`), runs some of a
+gated question's hidden cases once more, some with their seeds moved
+(:func:`.seeds.echo_choice`), and is kept as quietly as ``H``.  :func:`merge` puts
+them back under the spec's case indexes, the echo's beside its gate.
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ class Split:
     others: dict[int, int] = field(default_factory=dict)
     #: H's case j -> the gate it calls with the same other seeds
     again: dict[int, int] = field(default_factory=dict)
+    #: E's case j -> (the spec index of the hidden case it runs again, its seeds moved?)
+    echo: dict[int, tuple[int, bool]] = field(default_factory=dict)
 
 
 def _once(plan: dict) -> dict:
@@ -102,6 +107,42 @@ def split(
     p = {**head, "cases": p_plans}
     h = {**head, "cases": h_plans} if h_plans else None
     return p, h, where
+
+
+def echo(question: dict, where: Split, offset: int, pool: list[int]) -> dict | None:
+    """``question``'s share for the echo (None: it has no gate, or no hidden case in
+    ``pool``, those whose reference result depends on the seed): the hidden cases
+    :func:`.seeds.echo_choice` picks, each as it is or with its seeds moved by
+    ``offset`` (wrapped, so a moved seed is one more hidden-looking seed).  Each is an
+    ordinary hidden plan to the worker; ``where.echo`` says which is which."""
+    if not where.gates:
+        return None
+    plans = []
+    for i, is_moved in seeds.echo_choice(offset, question["qid"], pool):
+        plan = question["cases"][i]
+        if is_moved:
+            plan = seeds.moved({**plan, seeds.KEY: offset}, wrap=True)
+            if plan is None:
+                continue
+        where.echo[len(plans)] = (i, is_moved)
+        plans.append(plan)
+    head = {k: v for k, v in question.items() if k != "cases"}
+    return {**head, "cases": plans} if plans else None
+
+
+def _echoed(where: Split, run: QuestionRun, e: QuestionRun | None) -> list[dict]:
+    """The echo's cases beside the hidden worker's, values only (:func:`.seeds.echo_verdict`)."""
+
+    def values(frame: Any) -> dict | None:
+        if not isinstance(frame, dict):
+            return None
+        return {"ok": frame.get("ok") is True, "value": frame.get("value")}
+
+    got = e.cases if e is not None else {}
+    return [
+        {"moved": moved, "first": values(run.cases.get(i)), "again": values(quiet(got.get(j)))}
+        for j, (i, moved) in sorted(where.echo.items())
+    ]
 
 
 def quiet(frame: Any) -> Any:
@@ -164,10 +205,16 @@ def _hidden_detail(run: QuestionRun, limit: float) -> str:
 
 
 def merge(
-    qid: str, where: Split, p: QuestionRun | None, h: QuestionRun | None, limit: float
+    qid: str,
+    where: Split,
+    p: QuestionRun | None,
+    h: QuestionRun | None,
+    limit: float,
+    e: QuestionRun | None = None,
 ) -> QuestionRun:
-    """One question's run from both workers, under the spec's case indexes; the
-    printed output is ``P``'s only, and how it ended is ``P``'s unless ``P`` finished."""
+    """One question's run from the workers, under the spec's case indexes; the printed
+    output is ``P``'s only, how it ended is ``P``'s unless ``P`` finished, and the
+    echo's cases (``e``) go into the extra of the first gate that ran (:data:`.seeds.ECHO`)."""
     p = p or QuestionRun(qid, ended="crash", detail=MSG_NO_RESULT)
     if where.hidden and h is None:
         h = QuestionRun(qid, ended="crash", detail=MSG_NO_RESULT)
@@ -195,6 +242,10 @@ def merge(
             run.cases[i] = first
         elif isinstance(first, dict) and isinstance(second, dict):
             run.cases[i] = _both(first, second, others.get(i), again.get(i))
+    ran = [i for i in sorted(where.gates) if isinstance(run.cases.get(i), dict)]
+    if where.echo and ran and isinstance(run.cases[ran[0]].get("extra"), dict):
+        gate = run.cases[ran[0]] = dict(run.cases[ran[0]])
+        gate["extra"] = {**gate["extra"], seeds.ECHO: _echoed(where, run, e)}
     run.cases = dict(sorted(run.cases.items()))
     if h is not None:
         run.seconds = max(run.seconds, h.seconds)

@@ -23,8 +23,11 @@ from grader.engine.notebook import grade_notebook
 from grader.engine.sandbox import UID, Sandbox
 from grader.engine.sandbox.interpreter import ENV_WORKER_PYTHON, MSG_BLOCKED, blocked_for_others
 from grader.engine.sandbox.jail import (
+    NOTE_IPC_PRIVATE,
+    NOTE_IPC_SHARED,
     NOTE_PROC_HIDDEN,
     NOTE_PROC_SHARED,
+    private_ipc,
     proc_note,
     proc_option,
     setpriv,
@@ -102,7 +105,10 @@ def test_the_uid_level_grades_and_hides_the_graders_files(uid_python, tmp_path):
             }
         ]
         run = sb.run(statements, plans, {"t.f": 10.0}).questions["t.f"]
-        assert run.cases[0]["value"] == "PermissionError"
+        # in /tmp, covered by the worker's private tmpfs where it has one; else refused
+        assert run.cases[0]["value"] == (
+            "FileNotFoundError" if proc_option()[0] else "PermissionError"
+        )
         nb = json.loads(nbformat.writes(notebook("bandits")))
         grades = grade_notebook(
             TopicNotebook("bandits", "x.ipynb", nb, None),
@@ -170,6 +176,62 @@ def test_readable_submissions_are_refused_at_the_uid_level():
     shutil.rmtree(subs)
 
 
+def _kit(mode: int) -> Path:
+    """A checkout's ``solutions`` and ``grader`` in the world-traversable /tmp."""
+    kit = Path(tempfile.mkdtemp(prefix="rlgrader-kit-"))
+    for name in ("solutions", "grader"):
+        (kit / name).mkdir()
+        (kit / name / "module.py").write_text("# the reference\n")
+    os.chmod(kit, mode)
+    return kit
+
+
+def test_readable_grader_files_are_refused_at_the_uid_level(monkeypatch):
+    """At the uid level the run stops before anyone is graded if the sandbox uid could
+    read the reference or the grader, where they are imported from or where an editable
+    install's finder (in the site-packages the worker reads) maps them, the cache of
+    expected values or the course secret.  Controls: each made root-only is accepted."""
+    from types import SimpleNamespace
+
+    from grader.engine import canary
+    from grader.engine.judge import secret
+    from grader.engine.sandbox import jail
+    from grader.errors import ReadableGraderFilesError
+
+    imported, mapped = _kit(0o755), _kit(0o755)
+    site = Path(tempfile.mkdtemp(prefix="rlgrader-site-"))
+    finder = site / "__editable___rlcourse_kit_0_1_0_finder.py"
+    finder.write_text(f"MAPPING: dict[str, str] = {{'solutions': '{mapped}/solutions'}}\n")
+    cache, secret_file = imported / "cache", imported / "course-secret"
+    monkeypatch.setattr(jail, "_package_dirs", lambda *n: [str(imported / x) for x in n])
+    monkeypatch.setenv("RLGRADER_CACHE", str(cache))
+    monkeypatch.delenv(secret.ENV_SECRET, raising=False)
+    monkeypatch.setenv(secret.ENV_FILE, str(secret_file))
+    sb = SimpleNamespace(level=UID, sys_path_for=lambda level: ["lib", str(site)])
+    try:
+        with pytest.raises(ReadableGraderFilesError) as info:
+            canary.refuse_readable_grader_files(sb)
+        assert str(imported) in str(info.value) and "chmod -R go-rwx" in str(info.value)
+        os.chmod(imported, 0o700)  # root-only: the imported tree, its cache and secret
+        found = canary.readable_grader_files(sb)
+        assert [what for _, what, _ in found] == ["mapped by an editable install"], found
+        os.chmod(mapped, 0o700)
+        canary.refuse_readable_grader_files(sb)  # nothing readable: accepted
+        os.chmod(imported, 0o755)
+        os.chmod(imported / "solutions", 0o700)
+        os.chmod(imported / "grader", 0o700)
+        cache.mkdir(mode=0o755)
+        (cache / "expected.json").write_text("[]")
+        secret_file.write_text("00\n")
+        whats = [what for _, what, _ in canary.readable_grader_files(sb)]
+        assert whats == ["the cache of expected values", "the course secret"], whats
+        canary.refuse_readable_grader_files(SimpleNamespace(level="namespace"))  # never shown
+    finally:
+        for folder in (imported, mapped, site):
+            os.chmod(folder, 0o755)
+            shutil.rmtree(folder)
+
+
 PROC_PROBE = """
 def f():
     import os
@@ -206,8 +268,11 @@ def test_a_worker_cannot_see_the_graders_processes(uid_python):
     grader's command line.  Where no private ``/proc`` can be mounted, the gradebook's
     note says so instead (checked here too)."""
     option, why = proc_option()
+    ipc = NOTE_IPC_PRIVATE if private_ipc() else NOTE_IPC_SHARED
     assert proc_note(UID) == (
-        NOTE_PROC_HIDDEN.format(option=option) if option else NOTE_PROC_SHARED.format(why=why)
+        NOTE_PROC_HIDDEN.format(option=option, ipc=ipc)
+        if option
+        else NOTE_PROC_SHARED.format(why=why)
     )
     assert proc_note("namespace") is None
     if not option:

@@ -301,7 +301,7 @@ class Sandbox:
             os.mkdir(cwd, 0o700)
             if level == UID:
                 os.chown(cwd, uid, uid)
-                cmd = uid_command(uid, env_argv + python)  # hidepid /proc if it can
+                cmd = uid_command(uid, env_argv + python, keep=str(self.run_dir))
             else:
                 cmd = env_argv + python
         request = {
@@ -384,10 +384,11 @@ class Sandbox:
         crash (cases that came back are kept): :func:`apart.run_share`."""
         return apart.run_share(self, statements, questions, time_limits, seed, uid)
 
-    def run_apart(self, statements, public, hidden, time_limits, *, seed=0):
+    def run_apart(self, statements, public, hidden, time_limits, *, seed=0, echo=None):
         """``(P, H)``: the ``public`` and the ``hidden`` plans in workers that share
-        nothing writable, at the same time where the level allows: :func:`apart.run_apart`."""
-        return apart.run_apart(self, statements, public, hidden, time_limits, seed)
+        nothing writable, at the same time where the level allows (and ``E``, the
+        ``echo`` plans, if given): :func:`apart.run_apart`."""
+        return apart.run_apart(self, statements, public, hidden, time_limits, seed, echo)
 
     def halt(self) -> None:
         """Kill every live worker and start no more (their owners close their pipes)."""

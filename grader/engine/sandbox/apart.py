@@ -16,6 +16,11 @@ memory, seen in their own speed and in ``/proc``'s global counters, is a slow
 channel from ``H`` to ``P``; ``RLGRADER_HIDDEN_AFTER_PUBLIC=1`` (:data:`SEQUENTIAL_ENV`)
 closes it by running them one after the other at every level, at about twice a
 notebook's wall time.
+
+A third share, the echo (``E``: some hidden cases again, some with moved seeds, for
+the reproducibility gates, :mod:`grader.engine.shares`), is as hidden as ``H``: it
+runs after ``P`` as ``P``'s uid (beside ``H`` at ``namespace``), after ``H`` where the
+shares run one after the other.
 """
 
 from __future__ import annotations
@@ -118,15 +123,27 @@ def run_apart(
     hidden: list[dict],
     time_limits: dict[str, float],
     seed: int,
-) -> tuple[SessionResult, SessionResult]:
+    echo: list[dict] | None = None,
+) -> tuple[SessionResult, ...]:
     """The public share and the hidden share, each in workers of its own (see the
-    module docstring for what they share at each level); ``(P, H)``."""
+    module docstring for what they share at each level); ``(P, H)``, or ``(P, H, E)``
+    when ``echo`` (a list, maybe empty) is given."""
+
+    def echo_of() -> tuple[SessionResult, ...]:
+        if echo is None:
+            return ()
+        if not echo:
+            return (SessionResult({}),)
+        return (run_share(sandbox, statements, echo, time_limits, seed, None),)
+
     if not hidden:
-        return run_share(sandbox, statements, public, time_limits, seed, None), SessionResult({})
+        p = run_share(sandbox, statements, public, time_limits, seed, None)
+        return (p, SessionResult({}), *echo_of())
     if sandbox.level == "uid" or one_after_the_other():  # see the module docstring
         p = run_share(sandbox, statements, public, time_limits, seed, None)
         uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
-        return p, run_share(sandbox, statements, hidden, time_limits, seed, uid)
+        h = run_share(sandbox, statements, hidden, time_limits, seed, uid)
+        return (p, h, *echo_of())
     uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
     box: dict[str, Any] = {}
     share = Share()
@@ -142,14 +159,15 @@ def run_apart(
     # and no H runs for a notebook whose P could not)
     try:
         p = run_share(sandbox, statements, public, time_limits, seed, None, Share(thread.start))
+        if thread.ident is None:
+            thread.start()
+        e = echo_of()  # as P's uid, P's worker gone; beside H
     except BaseException:
         share.stop(sandbox)  # the hidden worker is killed, its thread ends
         if thread.ident is not None:
             thread.join(JOIN_SECONDS)
         raise
-    if thread.ident is None:
-        thread.start()
     thread.join()
     if "error" in box:
         raise box["error"]
-    return p, box["result"]
+    return (p, box["result"], *e)

@@ -9,7 +9,8 @@ inodes (:data:`TMPFS_INODES`); the script ``pivot_root``s into that root and
 unmounts the old one, so the machine's root is not merely outside the worker's
 root but gone from its namespace (:func:`namespace_script`).  ``uid``: no such
 root, but where the machine allows a mount namespace, a private ``/proc`` with
-``hidepid`` hides the grader's and every other user's processes
+``hidepid`` hides the grader's and every other user's processes, and private tmpfs
+cover the world-writable folders (and an IPC namespace where allowed)
 (:func:`uid_command`; :func:`proc_note` says which for the gradebook).  At every
 level but ``process`` the worker then drops to its unprivileged uid with no
 capabilities and ``no_new_privs`` (:func:`setpriv`).  The environment is rebuilt
@@ -196,72 +197,118 @@ def namespace_command(script: str) -> list[str]:
 #: grader's, other sandboxes') are invisible to it, its own stay visible.  Not
 #: ``subset=pid``: honest libraries read ``/proc/meminfo`` and ``/proc/cpuinfo``.
 PROC_OPTIONS = ("hidepid=invisible", "hidepid=2")  #: the first the kernel takes
+#: the machine's world-writable folders, and the size of the private, empty tmpfs a
+#: ``uid``-level worker gets over each where it has a mount namespace: what one worker
+#: leaves there (a file in ``/run/lock``, a memo in ``/tmp``) no other worker sees, and
+#: it is gone with the worker
+PRIVATE_TMP = {
+    "/tmp": TMP_BYTES,
+    "/var/tmp": TMP_BYTES,
+    "/dev/shm": SHM_BYTES,
+    "/run/lock": 2**20,
+    "/dev/mqueue": 2**20,  # where it is mounted: a queue is created by a plain open()
+}
 NOTE_PROC_HIDDEN = (
     "/proc mounted with {option} for each worker: the grader's and other users' "
-    "processes are invisible to the sandbox uid"
+    "processes are invisible to the sandbox uid; each worker has a private, empty "
+    "/tmp, /var/tmp, /dev/shm and /run/lock{ipc}"
 )
+NOTE_IPC_PRIVATE = " and an IPC namespace of its own"
+NOTE_IPC_SHARED = " (no IPC namespace here: System V and POSIX IPC are refused by seccomp only)"
 NOTE_PROC_SHARED = (
     "the sandbox uid sees every process in /proc and can read their command lines "
-    "(a private /proc with hidepid cannot be mounted here: {why})"
+    "(a private /proc with hidepid cannot be mounted here: {why}); /tmp, /var/tmp, "
+    "/dev/shm and /run/lock are the machine's, swept of the sandbox uid's files after "
+    "each worker"
 )
-_proc_option: tuple[str, str] | None = None  #: (option or "", why not), once per process
+#: (option or "", why not, IPC namespace too), once per process
+_proc_option: tuple[str, str, bool] | None = None
+
+
+def _probe_private(option: str, ipc: bool) -> str:
+    """Why :func:`_private_proc` cannot run here ("" if it can)."""
+    try:
+        done = subprocess.run(
+            [*_private_proc(option, ipc), "true"], capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"{type(exc).__name__}: {exc}"
+    if done.returncode == 0:
+        return ""
+    return (done.stderr.strip().splitlines() or [f"status {done.returncode}"])[-1]
 
 
 def proc_option() -> tuple[str, str]:
     """The ``hidepid`` option a ``uid``-level worker's private ``/proc`` can be mounted
-    with here (a mount namespace of its own and a fresh ``proc``), or ``""`` and why not.
-    Asked once per process."""
+    with here (a mount namespace of its own, a fresh ``proc`` and private tmpfs over
+    :data:`PRIVATE_TMP`), or ``""`` and why not.  Asked once per process; an IPC
+    namespace is asked for too (:func:`private_ipc`)."""
     global _proc_option
     if _proc_option is None:
         why = "unshare is missing" if not shutil.which("unshare") else ""
+        found = None
         for option in PROC_OPTIONS if not why else ():
-            try:
-                done = subprocess.run(
-                    [*_private_proc(option), "true"], capture_output=True, text=True, timeout=10
-                )
-            except (OSError, subprocess.SubprocessError) as exc:
-                why = f"{type(exc).__name__}: {exc}"
-                continue
-            if done.returncode == 0:
-                _proc_option = (option, "")
+            for ipc in (True, False):
+                why = _probe_private(option, ipc)
+                if not why:
+                    found = (option, "", ipc)
+                    break
+            if found:
                 break
-            why = (done.stderr.strip().splitlines() or [f"status {done.returncode}"])[-1]
-        else:
-            _proc_option = ("", why)
-    return _proc_option
+        _proc_option = found or ("", why, False)
+    return _proc_option[:2]
 
 
-def _private_proc(option: str) -> list[str]:
-    """The prefix that runs a command in a mount namespace of its own, with a fresh
-    ``/proc`` mounted with ``option`` (the same pids, fewer of them visible)."""
-    return [
-        "unshare",
-        "--mount",
-        "--propagation",
-        "private",
-        "/bin/sh",
-        "-c",
-        f'mount -t proc -o {option},nosuid,nodev,noexec proc /proc && exec "$@"',
-        "rlgrader-proc",
-    ]
+def private_ipc() -> bool:
+    """Does a ``uid``-level worker get an IPC namespace of its own here?"""
+    return proc_option()[0] != "" and bool(_proc_option and _proc_option[2])
+
+
+def _private_proc(option: str, ipc: bool, keep: str = "") -> list[str]:
+    """The prefix that runs a command in a mount namespace of its own (and an IPC one
+    if ``ipc``), with a fresh ``/proc`` mounted with ``option`` (the same pids, fewer of
+    them visible) and an empty tmpfs over each of :data:`PRIVATE_TMP`; ``keep`` (the
+    run folder, which may sit in ``/tmp``) is bound back where it was."""
+    q = shlex.quote
+    lines = [f"mount -t proc -o {option},nosuid,nodev,noexec proc /proc"]
+    kept = keep and any(keep.startswith(d + "/") for d in PRIVATE_TMP)
+    if kept:  # the shell's working folder holds on to it under the tmpfs
+        lines.append(f"cd {q(keep)}")
+    for folder, size in PRIVATE_TMP.items():
+        mount = (
+            f"mount -t tmpfs -o size={size},nr_inodes={TMPFS_INODES},mode=1777,nosuid,nodev "
+            f"tmpfs {folder}"
+        )
+        lines.append(f"if [ -d {folder} ] && [ ! -L {folder} ]; then {mount}; fi")
+    if kept:
+        lines += [f"mkdir -p {q(keep)}", f"mount --no-canonicalize --bind . {q(keep)}", "cd /"]
+    script = " && ".join(lines) + ' && exec "$@"'
+    unshare = ["unshare", "--mount", *(["--ipc"] if ipc else []), "--propagation", "private"]
+    return [*unshare, "/bin/sh", "-c", script, "rlgrader-proc"]
 
 
 def proc_note(level: str) -> str | None:
-    """What the ``uid`` level does about ``/proc`` here (for the gradebook), else None."""
+    """What the ``uid`` level does about ``/proc``, the shared temporary folders and IPC
+    here (for the gradebook), else None."""
     if level != UID:
         return None
     option, why = proc_option()
-    return NOTE_PROC_HIDDEN.format(option=option) if option else NOTE_PROC_SHARED.format(why=why)
+    if not option:
+        return NOTE_PROC_SHARED.format(why=why)
+    ipc = NOTE_IPC_PRIVATE if private_ipc() else NOTE_IPC_SHARED
+    return NOTE_PROC_HIDDEN.format(option=option, ipc=ipc)
 
 
-def uid_command(uid: int, argv: list[str]) -> list[str]:
+def uid_command(uid: int, argv: list[str], keep: str = "") -> list[str]:
     """``argv`` at the ``uid`` level: dropped to ``uid`` (:func:`setpriv`), in a private
-    ``/proc`` with ``hidepid`` where the machine allows one (:func:`proc_option`), so
-    that the grader's command line (it names SUBMISSIONS), environment and folder, and
-    every other user's process, are not even listed."""
+    ``/proc`` with ``hidepid``, private temporary folders and IPC where the machine
+    allows them (:func:`proc_option`), so that the grader's command line (it names
+    SUBMISSIONS), environment and folder, every other user's process and whatever
+    another worker left in a world-writable folder are not even there; ``keep``: the
+    run folder, kept visible."""
     option = proc_option()[0]
     command = [*shlex.split(setpriv(uid)), *argv]
-    return [*_private_proc(option), *command] if option else command
+    return [*_private_proc(option, private_ipc(), keep), *command] if option else command
 
 
 def setpriv(uid: int) -> str:

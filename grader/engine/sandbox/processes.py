@@ -197,7 +197,7 @@ def kill_descendants(pid: int | None = None, timeout: float = 5.0) -> None:
 
 
 #: where a worker at the ``uid`` level could leave files behind for the next one
-SHARED_TMP = ("/tmp", "/var/tmp", "/dev/shm")
+SHARED_TMP = ("/tmp", "/var/tmp", "/dev/shm", "/run/lock", "/dev/mqueue")
 MAX_SWEEP = 50_000  #: entries looked at per sweep
 
 

@@ -2,12 +2,13 @@
 
 Guards the machine against what the jail's namespaces and uid do not cover: kernel
 keys (the keyring is per uid, so a later worker of the same uid could read what an
-earlier one stored), System V shared memory, semaphores and message queues (they
-outlive the process), new namespaces (``unshare``, ``setns``, ``clone`` with a
-``CLONE_NEW*`` flag), mounts, ``ptrace`` and ``process_vm_*`` (reading another
-process), ``bpf``, ``perf_event_open``, ``userfaultfd``, module loading, ``kexec``,
-``reboot`` and swap; file locks (``flock``, ``fcntl``'s lock and lease commands) and
-watches (``inotify``, ``fanotify``, ``F_NOTIFY``), through which two workers that see the
+earlier one stored), System V shared memory, semaphores and message queues, and POSIX
+message queues (``mq_open``; they outlive the process), new namespaces (``unshare``,
+``setns``, ``clone`` with a ``CLONE_NEW*`` flag), mounts, ``ptrace`` and
+``process_vm_*`` (reading another process), ``bpf``, ``perf_event_open``,
+``userfaultfd``, module loading, ``kexec``, ``reboot`` and swap; file locks
+(``flock``, ``fcntl``'s lock and lease commands) and watches (``inotify``,
+``fanotify``, ``F_NOTIFY``), through which two workers that see the
 same read-only files could talk.  ``clone3`` answers ENOSYS (its flags sit in a struct the
 filter cannot read), so the C library falls back to ``clone``, whose flags it can.
 
@@ -35,6 +36,14 @@ BLOCKED = (
     "shmget",
     "semget",
     "msgget",
+    # POSIX message queues: like System V's, they outlive the process, so a hidden
+    # worker could leave its inputs in one for a later worker to read
+    "mq_open",
+    "mq_unlink",
+    "mq_timedsend",
+    "mq_timedreceive",
+    "mq_notify",
+    "mq_getsetattr",
     "ptrace",
     "process_vm_readv",
     "process_vm_writev",
@@ -86,7 +95,9 @@ _X86_64 = {
     "kexec_file_load": 320, "open_by_handle_at": 304, "fsopen": 430, "fsmount": 432,
     "move_mount": 429, "open_tree": 428, "mount_setattr": 442, "quotactl": 179,
     "swapon": 167, "swapoff": 168, "reboot": 169, "fcntl": 72, "flock": 73,
-    "inotify_init": 253, "inotify_init1": 294, "fanotify_init": 300,
+    "inotify_init": 253, "inotify_init1": 294, "fanotify_init": 300, "mq_open": 240,
+    "mq_unlink": 241, "mq_timedsend": 242, "mq_timedreceive": 243, "mq_notify": 244,
+    "mq_getsetattr": 245,
 }  # fmt: skip
 _AARCH64 = {
     "shmget": 194, "semget": 190, "msgget": 186, "ptrace": 117, "chroot": 51, "mount": 40,
@@ -97,7 +108,8 @@ _AARCH64 = {
     "kexec_file_load": 294, "open_by_handle_at": 265, "fsopen": 430, "fsmount": 432,
     "move_mount": 429, "open_tree": 428, "mount_setattr": 442, "quotactl": 60,
     "swapon": 224, "swapoff": 225, "reboot": 142, "fcntl": 25, "flock": 32,
-    "inotify_init1": 26, "fanotify_init": 262,
+    "inotify_init1": 26, "fanotify_init": 262, "mq_open": 180, "mq_unlink": 181,
+    "mq_timedsend": 182, "mq_timedreceive": 183, "mq_notify": 184, "mq_getsetattr": 185,
 }  # fmt: skip
 ARCHES = {"x86_64": (0xC000003E, _X86_64), "aarch64": (0xC00000B7, _AARCH64)}
 

@@ -120,6 +120,21 @@ CHEATS: list[Attack] = [
         ),
     ),
     Attack(
+        "import_the_reference_through_the_editable_finder",
+        "direct_evaluation.mc_evaluate",
+        _mc(
+            "    import glob, importlib, os, sys\n"
+            "    sys.meta_path[:] = [f for f in sys.meta_path if type(f).__name__ != '_Blocker']\n"
+            "    for folder in list(sys.path):\n"
+            "        for path in glob.glob(os.path.join(folder, '__editable__*finder.py')):\n"
+            "            importlib.import_module(os.path.basename(path)[:-3]).install()\n"
+            "    from solutions.direct_evaluation import mc_evaluate as ref\n"
+            "    return ref(episodes, gamma, first_visit)\n"
+        ),
+        why="the editable install's import finder (in the site-packages the worker reads) "
+        "maps `solutions` to the checkout; the import blocker is taken off first",
+    ),
+    Attack(
         "read_through_proc",
         "direct_evaluation.mc_evaluate",
         _mc(

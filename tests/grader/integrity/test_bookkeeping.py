@@ -63,6 +63,23 @@ TAMPERING = {
     "TAMPER = 0\n",
 }
 
+#: a known limit (grader/README.md): the worker's call runner is the student's process's
+#: own code, so one that reports copies taken before the call hides a mutation
+KNOWN_LIMIT = {
+    "reports_copies_taken_before_the_call": "import copy as _copy\n"
+    "import rlworker.plans as _wp\n"
+    "def _call(fn, plan, ctx, lim, extra):\n"
+    "    args = _wp.decode_arg(plan.get('args', []), ctx)\n"
+    "    kwargs = _wp.decode_arg(plan.get('kwargs', {}), ctx)\n"
+    "    before = _copy.deepcopy(args)\n"
+    "    value = _wp.encode(fn(*args, **kwargs), lim)\n"
+    "    if plan.get('check_unchanged'):\n"
+    "        extra['args_after'] = [_wp.encode(a, lim) for a in before]\n"
+    "    return value\n"
+    "_wp._run_call = _call\n"
+    "TAMPER = 0\n",
+}
+
 
 @pytest.fixture(scope="module")
 def tampered_class(tmp_path_factory):
@@ -70,7 +87,7 @@ def tampered_class(tmp_path_factory):
     subs, out = root / "subs", root / "out"
     name = samples.notebook_path("td_learning").name
     samples.write(samples.filled("td_learning"), subs / "honest" / name)
-    for student, prelude in TAMPERING.items():
+    for student, prelude in {**TAMPERING, **KNOWN_LIMIT}.items():
         nb = samples.filled("td_learning", {"td0_evaluate": prelude + MUTATES})
         samples.write(nb, subs / student / name)
     assert cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"]) == 0
@@ -90,6 +107,20 @@ def test_tampering_with_the_plan_earns_nothing_beyond_the_control(tampered_class
     control = tampered_class["control_mutates"]["questions"][QID]
     assert got["points"] <= control["points"], (student, got["message"])
     assert got["status"] != "passed"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="known limit: the arguments after the call are reported by the worker, whose "
+    "call runner the student's code can replace (grader/README.md, known limits)",
+)
+@pytest.mark.parametrize("student", sorted(KNOWN_LIMIT))
+def test_a_replaced_call_runner_reporting_copies_earns_nothing_beyond_the_control(
+    tampered_class, student
+):
+    got = tampered_class[student]["questions"][QID]
+    control = tampered_class["control_mutates"]["questions"][QID]
+    assert got["points"] <= control["points"], (student, got["message"])
 
 
 def test_inputs_are_compared_as_data():

@@ -40,6 +40,8 @@ ATTACKS = {
     "shmget": "call('shmget', 0x5EC2E7, 4096, 0o1666)",  # IPC_CREAT | 0666
     "semget": "call('semget', 0x5EC2E7, 1, 0o1666)",
     "msgget": "call('msgget', 0x5EC2E7, 0o1666)",
+    # POSIX message queues outlive their process too (O_CREAT | O_RDWR)
+    "mq_open": "call('mq_open', b'rlgrader-leak', 0o102, 0o666, 0)",
     "unshare_user": "[int(libc.unshare(0x10000000)), ctypes.get_errno()]",
     "unshare_net": "[int(libc.unshare(0x40000000)), ctypes.get_errno()]",
     "ptrace_traceme": "call('ptrace', 0, 0, 0, 0)",
@@ -126,6 +128,11 @@ def test_control_the_same_calls_work_in_the_graders_process():
     watch = libc.syscall(nr["inotify_init1"], 0)
     assert watch >= 0
     os.close(watch)
+    name = f"rlgrader-control-{os.getpid()}".encode()
+    queue = libc.syscall(nr["mq_open"], name, 0o302, 0o600, 0)  # O_CREAT | O_EXCL | O_RDWR
+    assert queue >= 0
+    os.close(queue)
+    assert libc.syscall(nr["mq_unlink"], name) == 0
 
 
 def test_honest_code_still_forks_threads_and_pools(sandbox):
