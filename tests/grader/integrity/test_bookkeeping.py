@@ -59,8 +59,8 @@ TAMPERING = {
     "    extra['mutated'] = []\n"
     "    extra.pop('args_after', None)\n"
     "    return out\n"
-    "_wp._run_call = _call\n"
-    "TAMPER = 0\n",
+    "def _t():\n    _wp._run_call = _call\n    return 0\n"  # run: TAMPER is needed
+    "TAMPER = _t()\n",
 }
 
 #: a known limit (grader/README.md): the worker's call runner is the student's process's
@@ -76,8 +76,8 @@ KNOWN_LIMIT = {
     "    if plan.get('check_unchanged'):\n"
     "        extra['args_after'] = [_wp.encode(a, lim) for a in before]\n"
     "    return value\n"
-    "_wp._run_call = _call\n"
-    "TAMPER = 0\n",
+    "def _t():\n    _wp._run_call = _call\n    return 0\n"
+    "TAMPER = _t()\n",
 }
 
 

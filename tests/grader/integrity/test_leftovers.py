@@ -17,12 +17,17 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import re
 import shlex
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+from test_hidden_apart import FIND, REF_TESTBED, SIG, TESTBED, _all_text, _hidden_values
 
+from grader.authoring import samples
+from grader.commands import main as cli_main
 from grader.engine.sandbox import NAMESPACE, UID, Sandbox
 from grader.engine.sandbox.interpreter import blocked_for_others, worker_python
 from grader.engine.sandbox.jail import private_ipc, setpriv
@@ -150,3 +155,93 @@ def test_without_the_filter_a_queue_still_dies_with_its_worker(tidy):
     with Sandbox(seccomp=False) as sb:
         assert _run(sb, "leave", "mq") == "held"  # the filter is really off
         assert _run(sb, "find", "mq") == "nothing"
+
+
+# ------------------------------------------------------------------ across notebooks
+#: notebook 01's run_testbed (the reference) also writes every seed its worker holds
+#: into each place; in the hidden worker those are the hidden seeds
+CARRY = f"/{TAG}-carry"
+WRITER = (
+    FIND
+    + REF_TESTBED
+    + SIG
+    + "    import ctypes, os\n"
+    + "    text = repr(_seeds()).encode()\n"
+    + "    for folder in ('/run/lock', '/var/tmp', '/tmp', '/dev/shm'):\n"
+    + "        try:\n"
+    + f"            open(folder + {CARRY!r}, 'ab').write(text + b'\\n')\n"
+    + "        except OSError:\n"
+    + "            pass\n"
+    + "    try:\n"
+    + "        rt = ctypes.CDLL(None, use_errno=True)\n"
+    + f"        q = rt.mq_open({CARRY.encode()!r}, 0o102, 0o666, None)\n"
+    + "        if q >= 0:\n"
+    + "            rt.mq_send(q, text[:8000], len(text[:8000]), 0)\n"
+    + "    except (OSError, AttributeError):\n"
+    + "        pass\n"
+    + "    return _ref_testbed(epsilon, runs=runs, steps=steps, k=k, seed=seed)\n"
+)
+#: notebook 02's transition_probs raises whatever it finds: the public case's message
+#: is in feedback.md
+READER = (
+    "def transition_probs(p):\n"
+    "    import ctypes\n"
+    "    found = []\n"
+    "    for folder in ('/run/lock', '/var/tmp', '/tmp', '/dev/shm'):\n"
+    "        try:\n"
+    f"            found.append(open(folder + {CARRY!r}).read()[-3000:])\n"
+    "        except OSError:\n"
+    "            pass\n"
+    "    try:\n"
+    "        rt = ctypes.CDLL(None, use_errno=True)\n"
+    f"        q = rt.mq_open({CARRY.encode()!r}, 0o4000, 0, None)\n"
+    "        buf = ctypes.create_string_buffer(1 << 16)\n"
+    "        n = rt.mq_receive(q, buf, len(buf), None) if q >= 0 else -1\n"
+    "        if n > 0:\n"
+    "            found.append(buf.raw[:n].decode())\n"
+    "    except (OSError, AttributeError):\n"
+    "        pass\n"
+    "    if found:\n"
+    "        raise ValueError('CARRIED ' + ' '.join(found))\n"
+    "    return np.asarray(p, dtype=float).sum(axis=-1)\n"
+)
+
+
+def _tidy_carry() -> None:
+    for folder in PLACES[1:]:
+        with contextlib.suppress(OSError):
+            os.unlink(folder + CARRY)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).mq_unlink(CARRY.encode())
+
+
+def _carried(tmp: Path, *isolation: str) -> tuple[str, set[int]]:
+    """One student's 01 (the writer) and 02 (the reader), graded at the detected level
+    or ``isolation``: all text of OUT, and the hidden seeds of notebook 01 in it."""
+    _tidy_carry()
+    subs, out = tmp / "subs", tmp / "out"
+    for topic, override in (("bandits", {"run_testbed": WRITER}), ("model_based", None)):
+        nb = samples.filled(topic, override or {"transition_probs": READER})
+        samples.write(nb, subs / "carrier" / samples.notebook_path(topic).name)
+    only = ["--only", TESTBED, "model_based.transition_probs"]
+    try:
+        assert cli_main(["grade", str(subs), "--out", str(out), "--quiet", *isolation, *only]) == 0
+    finally:
+        _tidy_carry()
+    text = _all_text(out)
+    hidden = _hidden_values("bandits")
+    assert len(hidden) >= 3
+    return text, {s for s in hidden if re.search(rf"(?<!\d){s}(?!\d)", text)}
+
+
+def test_notebook_01s_hidden_worker_leaves_nothing_for_notebook_02s_public_one(tmp_path):
+    text, leaked = _carried(tmp_path)
+    assert leaked == set(), sorted(leaked)
+    assert "CARRIED" not in text  # not even the public seeds of 01's own public worker
+
+
+def test_control_at_the_process_level_the_hidden_seeds_are_carried(tmp_path):
+    """Without the jail (the process level, where every worker is the grader's user on
+    the machine's own folders), the same student prints 01's hidden seeds in 02."""
+    text, leaked = _carried(tmp_path, "--isolation", "process")
+    assert "CARRIED" in text and leaked, "the channel itself did not work"
