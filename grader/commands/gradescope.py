@@ -32,9 +32,8 @@ from pathlib import Path
 from assignments.questions import NOTEBOOKS, TOPICS, get_question
 from grader.engine.pipeline import StudentGrade, grade_class
 from grader.engine.report import num, write_atomic
-from grader.engine.report.model import case_view
-from grader.engine.report.render import case_lines_markdown
-from grader.engine.report.text import md_inline
+from grader.engine.report.model import feedback
+from grader.engine.report.render import gradescope_overview, gradescope_test
 from grader.errors import GradescopeLayoutError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -185,11 +184,12 @@ def results_json(
     tests = []
     topic_numbers = {t: i for i, t in enumerate(TOPICS, start=1)}
     per_topic: dict[str, int] = {}
+    fb = feedback(grade)  # the same model as feedback.html: its rendering for Gradescope
+    views = {v.qid: v for v in fb.questions}
     for qid, q in grade.questions.items():
         question = get_question(qid)
         topic = qid.split(".")[0]
         per_topic[topic] = per_topic.get(topic, 0) + 1
-        cases = case_lines_markdown([case_view(c) for c in q.cases])
         notebook = grade.notebooks.get(topic) or NOTEBOOKS.get(topic, topic)
         tests.append(
             {
@@ -199,8 +199,7 @@ def results_json(
                 "score": float(num(q.points)),
                 "max_score": float(num(q.max_points)),
                 "status": "passed" if q.status == "passed" else "failed",
-                "output": f"**{md_inline(notebook)}**: {md_inline(q.message)}"
-                + ("\n\n" + cases.rstrip("\n") if cases else ""),
+                "output": gradescope_test(views[qid], notebook),
                 "output_format": "md",
                 "tags": [topic],
                 "visibility": "visible",
@@ -214,8 +213,7 @@ def results_json(
         lines.insert(0, MSG_NOTHING_SUBMITTED.format(names=names))
     if not grade.penalty and meta.get("created_at") and meta.get("due_date") and _is_late(meta):
         lines.append(MSG_LATE.format(when=meta["created_at"], due=meta["due_date"]))
-    if grade.notes:
-        lines.append("Notes:\n" + "\n".join(f"- {md_inline(n)}" for n in grade.notes))
+    lines.append(gradescope_overview(fb))
     return {
         "score": float(num(grade.final)),
         "execution_time": max(1, round(seconds)),

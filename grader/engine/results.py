@@ -46,6 +46,7 @@ class CaseGrade:
     plot: dict | None = None
     raised: bool = False
     gate: bool = False
+    input: str = ""  #: the call of a public case, as the feedback shows it
 
     @property
     def passed(self) -> bool:

@@ -12,6 +12,7 @@ from conftest import grade_cli, notebook, points, write_class
 from fixtures.variants import MISTAKES
 
 from assignments.questions import QUESTIONS, TOPICS, get_question, questions_for
+from grader.engine.report.model import MSG_ALL_PASSED
 
 
 def test_reference_earns_full_marks(reference_class):
@@ -52,15 +53,23 @@ def test_gradebook_files(reference_class):
         assert html.startswith("<!DOCTYPE html>") and "</html>" in html
     assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
     assert "bandits.epsilon_greedy" in (out / "summary.txt").read_text()
-    # one figure for run_testbed (every plotted case's curves over its reference
-    # band), linked from the markdown once and embedded in the html once
-    assert sorted(p.name for p in (out / "reference" / "plots").iterdir()) == [
-        "bandits.run_testbed.png"
-    ]
-    md = (out / "reference" / "feedback.md").read_text()
-    assert md.count("](plots/bandits.run_testbed.png)") == 1
-    assert (out / "reference" / "feedback.html").read_text().count("data:image/png;base64") == 1
-    assert not (out / "stubs" / "plots").exists()  # nothing to plot: no figure
+    # figures only where points were lost: the correct students get none, and a
+    # correct student's feedback has no notes and nothing to fix
+    for student in ("reference", "different"):
+        assert not (out / student / "plots").exists()
+        assert "data:image/png" not in (out / student / "feedback.html").read_text()
+        md = (out / student / "feedback.md").read_text()
+        assert "note:" not in md and MSG_ALL_PASSED in md
+    assert not (out / "stubs" / "plots").exists()  # nothing came back to draw
+    stubs = (out / "stubs" / "feedback.md").read_text()
+    assert "## What to fix first\n\n1. `" in stubs
+    # the class picture: the stubs lost every question, "not attempted", once each
+    summary = (out / "summary.txt").read_text()
+    reasons = summary.split("MOST COMMON REASONS")[1]
+    for q in QUESTIONS:
+        assert f"  {q.id}: 1 student\n      1  not attempted\n" in reasons
+    html = (out / "summary.html").read_text()
+    assert html.count("<td style=") == 3 * len(QUESTIONS)  # the grid: every student, every question
     case = book["students"]["reference"]["questions"]["bandits.epsilon_greedy"]["cases"][0]
     assert set(case) >= {"label", "public", "score", "passed", "message"}
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 from typing import Any
 
 from assignments.questions import Question
-from grader.engine.judge import check
+from grader.engine.judge import check, figures
 from grader.engine.judge.inputs import with_inputs_checked
 from grader.engine.judge.specs import get_spec
 from grader.engine.judge.specs.base import Outcome
@@ -88,6 +88,7 @@ def judge_question(q: Question, run: QuestionRun, variant: int = 0) -> QuestionG
     cases = spec.cases(variant)
     expected = spec.expected(variant)
     grades = []
+    outcomes: dict[int, Outcome] = {}
     for i, case in enumerate(cases):
         frame = run.cases.get(i)
         if frame is None:
@@ -101,7 +102,15 @@ def judge_question(q: Question, run: QuestionRun, variant: int = 0) -> QuestionG
             continue
         outcome = Outcome.from_frame(frame)
         grades.append(case_grade(case, _judge(case, outcome, expected[i]), outcome))
-    return finish(q, grades, run)
+        outcomes[i] = outcome
+        if case.public and not grades[-1].passed:
+            grades[-1].input = figures.call_text(q.id, case.plan)
+    graded = finish(q, grades, run)
+    if graded.points < graded.max_points:  # the figures' data: only where points were lost
+        for i, outcome in outcomes.items():
+            data = figures.figure_data(q.id, cases[i], outcome, expected[i])
+            grades[i].plot = grades[i].plot or data
+    return graded
 
 
 def _judge(case, outcome: Outcome, expected: Any) -> check.Verdict:

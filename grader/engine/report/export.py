@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from grader.engine.report.comment import short_comment
 from grader.engine.report.model import num
 from grader.engine.report.text import CsvWriter
 from grader.errors import GraderError
@@ -140,10 +141,10 @@ def _grade_cell(s: dict | None, name: str, warnings: list[str]) -> str:
     return num(round(_points(s), 2))
 
 
-def _comment(s: dict | None) -> str:
+def _comment(s: dict | None, sid: str | None = None) -> str:
     if s is None:
         return NOTE_NO_SUBMISSION
-    return "; ".join(s.get("notes", []))
+    return short_comment(s, sid)
 
 
 def canvas_csv(book: dict, assignment: str, roster: list[dict[str, str]] | None = None) -> Export:
@@ -198,7 +199,7 @@ def moodle_csv(book: dict, roster: list[dict[str, str]] | None = None) -> Export
                 num(max_total),
                 r.get("Grade can be changed", "Yes"),
                 r.get("Last modified (grade)", ""),
-                _comment(s),
+                _comment(s, sid),
             ]
         )
     return Export(buf.getvalue(), warnings)

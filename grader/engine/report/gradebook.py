@@ -9,7 +9,9 @@
   "subtotals": {topic: points},
   "questions": {qid: {"points", "max_points", "status", "message", "cases":
   [...]}}, "notes"}}}``;
-* ``summary.txt`` and ``summary.png``: score distribution, pass rate per question.
+* ``summary.txt``, ``summary.png`` and ``summary.html``: the statuses per question,
+  the students x questions grid of statuses, the distribution of the totals and the
+  most common reasons each question lost points (:mod:`.classview`).
 
 Nothing in these files depends on timing, so the same submissions give
 byte-identical gradebooks.
@@ -24,10 +26,11 @@ from typing import Any
 
 from assignments.questions import TOPICS, get_question
 from grader.engine.judge import secret
+from grader.engine.report.classplot import summary_png
+from grader.engine.report.classview import class_picture
 from grader.engine.report.files import write_atomic
 from grader.engine.report.model import class_summary, num
-from grader.engine.report.plots import summary_png
-from grader.engine.report.render import render_summary
+from grader.engine.report.render import render_summary, summary_html
 from grader.engine.report.text import CsvWriter, json_text, plain
 from grader.engine.results import (
     GRADER_VERSION,
@@ -138,7 +141,7 @@ def gradebook_csv(book: Gradebook) -> str:
 
 
 def summary_text(book: Gradebook) -> str:
-    return render_summary(class_summary(book))
+    return render_summary(class_summary(book), class_picture(book))
 
 
 def write_gradebook(book: Gradebook) -> None:
@@ -149,7 +152,10 @@ def write_gradebook(book: Gradebook) -> None:
         json_text(gradebook_dict(book)),
     )
     write_atomic(out / "summary.txt", summary_text(book))
-    write_atomic(out / "summary.png", summary_png(book))
+    picture = class_picture(book)
+    png = summary_png(picture)
+    write_atomic(out / "summary.png", png)
+    write_atomic(out / "summary.html", summary_html(picture, class_summary(book), png))
 
 
 def print_gradebook(book: Gradebook, file=None) -> None:

@@ -1,19 +1,29 @@
-"""The student's feedback and the class summary as data, built once from the grades.
+"""The student's feedback as data, built once from the grades, laid out four ways.
 
 :func:`feedback` turns a :class:`~grader.engine.results.StudentGrade` into a
-:class:`Feedback`; the Markdown and HTML templates (:mod:`.render`) only lay it
-out, so both say the same thing.  Numbers are formatted here, as the gradebook
-prints them (:func:`num`); nothing here is escaped (the HTML template's engine
-does that).
+:class:`Feedback`: the total (after any penalty and override), "what to fix first"
+(the few questions whose fix gains the most points, each with a one-line reason),
+and a section per notebook with its subtotal, the questions that lost points first
+and the passed ones folded away.  ``feedback.html``, ``feedback.md``, Gradescope's
+``results.json`` and the LMS comment (:mod:`.render`) only lay it out, so they
+all say the same thing.  Numbers are formatted here, as the gradebook prints them
+(:func:`num`); nothing here is escaped (each output's template engine does that).
+
+Notes are shown only where they explain a lost point: a notebook's notes in the
+section of a notebook that lost points (under the question whose function they
+name, when they name one); the notes on the submission as a whole (a late
+penalty, an override) at the top.  A correct student's feedback has none.
 """
 
 from __future__ import annotations
 
+import re
 import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
-from assignments.questions import get_question
+from assignments.questions import TOPICS, get_question
+from grader.engine.extract import NOTE_NOT_RUN
 from grader.engine.results import CaseGrade, Gradebook, StudentGrade
 
 STATUS_TEXT = {
@@ -24,20 +34,43 @@ STATUS_TEXT = {
     "error": "error",
     "timeout": "timed out",
     "not_gradable": "not gradable",
+    "grader_error": "not graded (the grader's failure)",
 }
-MSG_SEE_NOTES = "not gradable: see the note on this notebook at the top"
-MSG_PRINTED = "Your code printed (first lines):"
+#: a symbol beside every status, so that colour is never the only sign of one
+STATUS_SIGN = {
+    "passed": "✓",
+    "partial": "◐",
+    "failed": "✗",
+    "not_attempted": "○",
+    "error": "⚠",
+    "timeout": "⌛",
+    "not_gradable": "⊘",
+    "grader_error": "⚙",
+}
+MSG_SEE_NOTES = "not gradable: see the note on this notebook"
 MSG_NOT_GRADED_HEAD = (
     "NOT GRADED OR NOT APPLIED ({n}): files in no student's grade, refused overrides"
 )
 MSG_NOTES_HEAD = "notes on the class:"
+MSG_PRINTED = "Your code printed (first lines):"
+MSG_FIGURE_FAILED = "(the figure of this question could not be drawn: {error}; nothing is lost)"
+MSG_ALL_PASSED = "Every question passed: nothing to fix."
 OUTPUT_CHARS = 1500
+_NOT_RUN = re.compile(re.escape(NOTE_NOT_RUN).replace(re.escape("{code}"), ".*")
+                      .replace(re.escape("{cell}"), r"\d+"))  # fmt: skip
+#: how many questions "what to fix first" names, and how long one reason may be
+FIX_FIRST, REASON_CHARS = 3, 200
 
 
 def num(x: float) -> str:
     """A number as the gradebook prints it: ``2``, ``1.5``, ``0.6667``."""
     text = f"{x:.4f}".rstrip("0").rstrip(".")
     return "0" if text in ("-0", "") else text
+
+
+def one_line(text: str, limit: int = REASON_CHARS) -> str:
+    s = " ".join(str(text).split())
+    return s if len(s) <= limit else s[: limit - 3].rstrip() + "..."
 
 
 @dataclass
@@ -58,6 +91,14 @@ class CaseView:
     got: str
     parts: list[Part]
     hint: str
+    input: str = ""  #: the call, for a failed public case
+    public: bool = True
+
+
+@dataclass
+class FigureView:
+    key: str  #: the figure's file name without its folder and suffix
+    alt: str  #: what it shows, in words (the image's text alternative)
 
 
 @dataclass
@@ -73,6 +114,30 @@ class QuestionView:
     cases: list[CaseView]
     output: str  #: the student's printed output, when the question did not pass
     plot: str | None = None  #: the key of the question's figure, when it has one
+    sign: str = ""
+    lost: float = 0.0
+    reason: str = ""  #: one line: why points were lost
+    notes: list[str] = field(default_factory=list)
+    figure: FigureView | None = None
+    figure_note: str = ""
+
+
+@dataclass
+class NotebookView:
+    topic: str
+    file: str
+    points: str
+    max_points: str
+    failing: list[QuestionView]  #: lost points, most points lost first
+    passing: list[QuestionView]
+    notes: list[str] = field(default_factory=list)  #: about the notebook, not one question
+
+
+@dataclass
+class FixView:
+    qid: str
+    gain: str
+    reason: str
 
 
 @dataclass
@@ -81,9 +146,19 @@ class Feedback:
     total: str
     max_total: str
     questions: list[QuestionView]
-    notes: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  #: about the submission as a whole
+    notebooks: list[NotebookView] = field(default_factory=list)
+    fix_first: list[FixView] = field(default_factory=list)
+    penalty: str = "0"
+    final: str = ""
+
+    def __post_init__(self) -> None:
+        self.final = self.final or self.total
+        if not self.notebooks and self.questions:
+            self.notebooks = sections(self.questions, {}, {})
 
 
+# --------------------------------------------------------------------------- cases
 def case_view(c: CaseGrade) -> CaseView:
     mark = "PASS" if c.passed else ("PART" if c.score > 0 else "FAIL")
     css = "passed" if c.passed else ("partial" if c.score > 0 else "failed")
@@ -100,34 +175,134 @@ def case_view(c: CaseGrade) -> CaseView:
         if len(c.parts) > 1 and failed
         else [],
         hint=c.hint if failed else "",
+        input=getattr(c, "input", "") if c.public and failed else "",
+        public=c.public,
     )
 
 
-def feedback(g: StudentGrade, plots: set[str] = frozenset()) -> Feedback:
-    """The feedback of one student; ``plots`` names the questions that have a figure."""
-    unreadable: list[str] = []
-    for q in g.questions.values():
-        if q.status == "not_gradable" and q.message not in unreadable:
-            unreadable.append(q.message)  # one note per notebook, not one per question
+def reason_of(q) -> str:
+    """Why a question lost points, in one line: its first failed public case (which
+    says what was expected), else its own message (a stub, a timeout, an error)."""
+    if q.status in ("passed", "partial", "failed"):
+        for c in q.cases:
+            if not c.passed and c.public and not c.gate:
+                return one_line(f"{c.label}: {c.message}")
+        for c in q.cases:
+            if not c.passed:
+                return one_line(f"{c.label}: {c.message}")
+    return one_line(q.message)
+
+
+# ------------------------------------------------------------------------ sections
+def sections(
+    questions: list[QuestionView], files: dict[str, str], notes: dict[str, list[str]]
+) -> list[NotebookView]:
+    """One section per notebook, in notebook order: questions that lost points first
+    (most points lost first), then the passed ones."""
+    out = []
+    for topic in [*TOPICS, *sorted({q.qid.split(".")[0] for q in questions} - set(TOPICS))]:
+        qs = [q for q in questions if q.qid.split(".")[0] == topic]
+        if not qs:
+            continue
+        failing = sorted((q for q in qs if q.lost > 0 or q.status != "passed"), key=_order)
+        passing = [q for q in qs if q not in failing]
+        pts = sum(float(q.points) for q in qs)
+        top = sum(float(q.max_points) for q in qs)
+        out.append(
+            NotebookView(
+                topic,
+                files.get(topic, topic),
+                num(pts),
+                num(top),
+                failing,
+                passing,
+                notes.get(topic, []) if failing else [],
+            )  # fmt: skip
+        )
+    return out
+
+
+def _order(q: QuestionView) -> tuple:
+    return (-q.lost, q.qid)
+
+
+def _notes_by_notebook(g: StudentGrade) -> tuple[dict[str, list[str]], list[str]]:
+    """The student's notes split: per notebook (those that start with its file's name,
+    prefix removed) and about the submission as a whole."""
+    prefixes = {f"{file}: ": t for t, file in g.notebooks.items() if file}
+    per: dict[str, list[str]] = {}
+    whole: list[str] = []
+    for n in g.notes:
+        if _NOT_RUN.search(n):  # an experiment cell the grader did not need: explains nothing
+            continue
+        for prefix, topic in prefixes.items():
+            if n.startswith(prefix):
+                per.setdefault(topic, []).append(n[len(prefix) :])
+                break
+        else:
+            whole.append(n)
+    return per, whole
+
+
+def fix_first(questions: list[QuestionView], n: int = FIX_FIRST) -> list[FixView]:
+    """The ``n`` questions whose fix gains most (our own failures are no one's to fix)."""
+    mine = [q for q in questions if q.lost > 0 and q.status != "grader_error"]
+    return [FixView(q.qid, num(q.lost), q.reason) for q in sorted(mine, key=_order)[:n]]
+
+
+def feedback(g: StudentGrade, figures: dict[str, FigureView] | None = None, **errors) -> Feedback:
+    """The feedback of one student; ``figures`` maps a question to its drawn figure,
+    ``errors`` (``figure_errors=``) a question to why its figure failed."""
+    figures = figures or {}
+    failed_figures: dict[str, str] = errors.get("figure_errors", {})
+    per_notebook, whole = _notes_by_notebook(g)
+    unreadable = {q.message for q in g.questions.values() if q.status == "not_gradable"}
     questions = []
     for qid, q in g.questions.items():
         question = get_question(qid)
-        questions.append(
-            QuestionView(
-                qid=qid,
-                points=num(q.points),
-                max_points=num(q.max_points),
-                status=q.status,
-                status_text=STATUS_TEXT.get(q.status, q.status),
-                summary=question.summary,
-                message=MSG_SEE_NOTES if q.message in unreadable else q.message,
-                time_limit=f"{question.time_limit:g}" if question.kind == "function" else None,
-                cases=[case_view(c) for c in q.cases],
-                output=q.output[:OUTPUT_CHARS] if q.output and q.status != "passed" else "",
-                plot=qid if qid in plots else None,
-            )
+        topic = qid.split(".")[0]
+        lost = max(0.0, round(q.max_points - q.points, 4))
+        name = question.id.split(".", 1)[1]
+        own = [n for n in per_notebook.get(topic, []) if lost and f"`{name}`" in n]
+        view = QuestionView(
+            qid=qid,
+            points=num(q.points),
+            max_points=num(q.max_points),
+            status=q.status,
+            status_text=STATUS_TEXT.get(q.status, q.status),
+            summary=question.summary,
+            message=MSG_SEE_NOTES if q.message in unreadable else q.message,
+            time_limit=f"{question.time_limit:g}" if question.kind == "function" else None,
+            cases=[case_view(c) for c in q.cases] if q.status != "passed" else [],
+            output=q.output[:OUTPUT_CHARS] if q.output and q.status != "passed" else "",
+            plot=qid if qid in figures else None,
+            sign=STATUS_SIGN.get(q.status, ""),
+            lost=lost if q.status != "grader_error" else 0.0,
+            reason=reason_of(q) if lost else "",
+            notes=own,
+            figure=figures.get(qid),
+            figure_note=MSG_FIGURE_FAILED.format(error=failed_figures[qid])
+            if qid in failed_figures
+            else "",
         )
-    return Feedback(g.student, num(g.total), num(g.max_total), questions, [*unreadable, *g.notes])
+        questions.append(view)
+    claimed = {n for q in questions for n in q.notes}
+    rest = {t: [n for n in ns if n not in claimed] for t, ns in per_notebook.items()}
+    for t in g.notebooks:  # a notebook that could not be read: why, once, in its section
+        why = {q.message for qid, q in g.questions.items()
+               if qid.startswith(t + ".") and q.status == "not_gradable"}  # fmt: skip
+        rest[t] = sorted(why) + rest.get(t, [])
+    return Feedback(
+        g.student,
+        num(g.total),
+        num(g.max_total),
+        questions,
+        whole,
+        notebooks=sections(questions, {t: f for t, f in g.notebooks.items() if f}, rest),
+        fix_first=fix_first(questions),
+        penalty=num(g.penalty),
+        final=num(g.final),
+    )
 
 
 # ------------------------------------------------------------------------ the class

@@ -18,13 +18,16 @@ import jinja2
 from markupsafe import Markup
 
 from grader.engine.report import text
+from grader.engine.report.classview import ClassPicture
 from grader.engine.report.model import (
+    MSG_ALL_PASSED,
     MSG_NOT_GRADED_HEAD,
     MSG_NOTES_HEAD,
     MSG_PRINTED,
     CaseView,
     ClassSummary,
     Feedback,
+    QuestionView,
 )
 
 TEMPLATES = Path(__file__).with_name("templates")
@@ -57,7 +60,11 @@ def _css() -> Markup:
 
 def feedback_markdown(fb: Feedback, plots: dict[str, str]) -> str:
     """``feedback.md``; ``plots`` maps a question's figure key to the image's relative path."""
-    return _env("md").get_template("feedback.md.j2").render(fb=fb, plots=plots, printed=MSG_PRINTED)
+    return (
+        _env("md")
+        .get_template("feedback.md.j2")
+        .render(fb=fb, plots=plots, printed=MSG_PRINTED, all_passed=MSG_ALL_PASSED)
+    )
 
 
 def feedback_html(fb: Feedback, images: dict[str, bytes]) -> str:
@@ -66,7 +73,7 @@ def feedback_html(fb: Feedback, images: dict[str, bytes]) -> str:
     return (
         _env("html")
         .get_template("feedback.html.j2")
-        .render(fb=fb, images=encoded, css=_css(), printed=MSG_PRINTED)
+        .render(fb=fb, images=encoded, css=_css(), printed=MSG_PRINTED, all_passed=MSG_ALL_PASSED)
     )
 
 
@@ -76,10 +83,54 @@ def case_lines_markdown(cases: list[CaseView]) -> str:
     return "".join(str(macro(c)) for c in cases)
 
 
-def render_summary(summary: ClassSummary) -> str:
-    """``summary.txt``."""
+def gradescope_overview(fb: Feedback) -> str:
+    """The overall output of Gradescope's ``results.json``: what to fix first, the
+    subtotals and the notes on the submission (Markdown; the total is Gradescope's)."""
+    macro = _env("md").get_template("gradescope.md.j2").module.overview
+    return str(macro(fb)).strip("\n")
+
+
+def gradescope_test(q: QuestionView, notebook: str, notes: list[str] = ()) -> str:
+    """One question's output in ``results.json`` (Markdown): its notebook and message,
+    the notes that explain it, its cases (failed public ones in full)."""
+    macro = _env("md").get_template("gradescope.md.j2").module.test
+    return str(macro(q, notebook, list(notes))).strip("\n")
+
+
+def render_summary(summary: ClassSummary, picture: ClassPicture | None = None) -> str:
+    """``summary.txt``: the statuses per question, then (``picture``) what the class got
+    wrong: the students x questions grid and the most common reasons per question."""
     return (
         _env("text")
         .get_template("summary.txt.j2")
-        .render(s=summary, problems_head=MSG_NOT_GRADED_HEAD, notes_head=MSG_NOTES_HEAD)
+        .render(
+            s=summary,
+            problems_head=MSG_NOT_GRADED_HEAD,
+            notes_head=MSG_NOTES_HEAD,
+            picture=picture,
+        )
     )
+
+
+def summary_html(picture: ClassPicture, summary: ClassSummary, png: bytes) -> str:
+    """``summary.html``: the class picture, self-contained (``summary.png`` embedded)."""
+    return (
+        _env("html")
+        .get_template("summary.html.j2")
+        .render(p=picture, s=summary, png=base64.b64encode(png).decode(), css=_css())
+    )
+
+
+def lms_comment(fb: Feedback, link: str) -> str:
+    """The short form of the feedback for an LMS's comment box (Moodle, Canvas): the
+    total, the subtotals, what to fix first and where the full feedback is; plain
+    text, within :data:`COMMENT_CHARS` for every student."""
+    text = _env("text").get_template("comment.txt.j2").render(fb=fb, link=link).strip()
+    if len(text) > COMMENT_CHARS:  # long reasons: the pointer to the full file is kept
+        head, _, tail = text.rpartition("\n")
+        text = head[: COMMENT_CHARS - len(tail) - 5].rstrip() + " ...\n" + tail
+    return text[:COMMENT_CHARS]
+
+
+#: the most an LMS comment may hold (Moodle and Canvas store more, but show little)
+COMMENT_CHARS = 1500
