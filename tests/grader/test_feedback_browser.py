@@ -123,7 +123,7 @@ def _shot(page, name: str) -> None:
 def test_every_students_feedback_shows_every_question_subtotal_and_figure(browser, pages):
     out, book = pages
     for g in book.students:
-        page, errors = _open(browser, out / g.student / "feedback.html")
+        page, errors = _open(browser, out / "students" / g.student / "feedback.html")
         page.evaluate("() => document.querySelectorAll('details').forEach(d => d.open = true)")
         s = _structure(page)
         _valid(s)
@@ -133,7 +133,7 @@ def test_every_students_feedback_shows_every_question_subtotal_and_figure(browse
             top = sum(g.questions[q].max_points for q in book.qids if q.startswith(topic + "."))
             assert f"{num(points)} / {num(top)} points" in s["text"], (g.student, topic)
         lost = [q for q in book.qids if g.questions[q].points < g.questions[q].max_points]
-        plots = out / g.student / "plots"
+        plots = out / "students" / g.student / "plots"
         drawn = sorted(p.stem for p in plots.iterdir()) if plots.is_dir() else []
         assert len(s["images"]) == len(drawn) and set(drawn) <= set(lost)
         for status in {g.questions[q].status for q in book.qids}:  # colour is not alone
@@ -141,7 +141,7 @@ def test_every_students_feedback_shows_every_question_subtotal_and_figure(browse
         assert errors == [], errors
         _shot(page, f"feedback-{g.student}.png")
         page.close()
-    ada = {p.stem for p in (out / "ada" / "plots").iterdir()}
+    ada = {p.stem for p in (out / "students" / "ada" / "plots").iterdir()}
     # every learning question ada lost points on has its figure (the testbed's too)
     assert ada == {q for q in book.qids if q in _figure_questions()}
 
@@ -177,13 +177,13 @@ def _text(status: str) -> str:
 
 def test_pages_fit_a_phone_and_print_the_folded_questions(browser, pages):
     out, _book = pages
-    for name in ("ada/feedback.html", "ben/feedback.html", "summary.html"):
+    for name in ("students/ada/feedback.html", "students/ben/feedback.html", "summary.html"):
         page, errors = _open(browser, out / name, viewport=PHONE)
         s = _structure(page)
         # the wide tables scroll inside their own box; the page itself does not
         assert s["overflow"] <= 1, (name, s["overflow"])
         assert errors == []
-        if name == "ada/feedback.html":
+        if name == "students/ada/feedback.html":
             _shot(page, "feedback-ada-phone.png")
             hidden = page.evaluate("() => document.querySelector('details li').checkVisibility()")
             page.emulate_media(media="print")

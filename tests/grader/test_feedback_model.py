@@ -96,7 +96,7 @@ def test_the_lms_comment_is_short_for_everyone(tmp_path):
     text = short_comment(_entry(ok, tmp_path), ok.student)
     assert text.startswith("Total: 55.5 / 56") and "04_td_learning.ipynb 9.5/10" in text
     assert "1. td_learning.ema (+0.5): a public case:" in text
-    assert text.endswith("Full feedback: ann/feedback.html") and len(text) < 600
+    assert text.endswith("Full feedback: students/ann/feedback.html") and len(text) < 600
 
 
 def test_the_class_picture_counts_reasons_and_never_our_failures(tmp_path):
@@ -163,7 +163,7 @@ def test_a_figure_that_fails_is_left_out_with_a_note(tmp_path, monkeypatch):
     drawn, failed = figures(g)
     assert drawn == {} and failed == {"td_learning.td0_online": "ZeroDivisionError"}
     write_feedback(tmp_path, g)
-    md = (tmp_path / "ann" / "feedback.md").read_text()
+    md = (tmp_path / "students" / "ann" / "feedback.md").read_text()
     assert MSG_FIGURE_FAILED.format(error="ZeroDivisionError") in md
     assert g.questions["td_learning.td0_online"].points == 0.0  # the grade is untouched
     monkeypatch.undo()  # control: the same data draws when drawing works

@@ -48,20 +48,20 @@ def test_gradebook_files(reference_class):
     assert book["questions"]["bandits.epsilon_greedy"] == {"max_points": 2.0}
     assert book["grader"]["isolation"] in ("namespace", "uid", "process")
     for student in ("reference", "stubs", "different"):
-        assert (out / student / "feedback.md").is_file()
-        html = (out / student / "feedback.html").read_text()
+        assert (out / "students" / student / "feedback.md").is_file()
+        html = (out / "students" / student / "feedback.html").read_text()
         assert html.startswith("<!DOCTYPE html>") and "</html>" in html
     assert (out / "summary.png").read_bytes()[:4] == b"\x89PNG"
     assert "bandits.epsilon_greedy" in (out / "summary.txt").read_text()
     # figures only where points were lost: the correct students get none, and a
     # correct student's feedback has no notes and nothing to fix
     for student in ("reference", "different"):
-        assert not (out / student / "plots").exists()
-        assert "data:image/png" not in (out / student / "feedback.html").read_text()
-        md = (out / student / "feedback.md").read_text()
+        assert not (out / "students" / student / "plots").exists()
+        assert "data:image/png" not in (out / "students" / student / "feedback.html").read_text()
+        md = (out / "students" / student / "feedback.md").read_text()
         assert "note:" not in md and MSG_ALL_PASSED in md
-    assert not (out / "stubs" / "plots").exists()  # nothing came back to draw
-    stubs = (out / "stubs" / "feedback.md").read_text()
+    assert not (out / "students" / "stubs" / "plots").exists()  # nothing came back to draw
+    stubs = (out / "students" / "stubs" / "feedback.md").read_text()
     assert "## What to fix first\n\n1. `" in stubs
     # the class picture: the stubs lost every question, "not attempted", once each
     summary = (out / "summary.txt").read_text()

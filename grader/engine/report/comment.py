@@ -18,7 +18,7 @@ from grader.engine.report.render import lms_comment
 from grader.engine.results import CaseGrade, QuestionGrade, StudentGrade
 
 #: where a student finds the full feedback (the folder the teacher hands back)
-FEEDBACK_FILE = "{student}/feedback.html"
+FEEDBACK_FILE = "students/{student}/feedback.html"
 
 
 def _grade(sid: str, entry: dict[str, Any]) -> StudentGrade:

@@ -1,5 +1,6 @@
-"""Each student's feedback files: ``feedback.md``, ``feedback.html`` and the figures
-(one per question that lost points and has something to draw, ``plots/<qid>.png``).
+"""Each student's feedback files, in ``OUT/students/<id>/``: ``feedback.md``,
+``feedback.html`` and the figures (one per question that lost points and has
+something to draw, ``plots/<qid>.png``).
 
 One :class:`~grader.engine.report.model.Feedback` is built per student and laid
 out by both templates, so the two files never disagree.  Each figure is drawn
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from grader.engine.outdir import student_folder
 from grader.engine.report.files import write_atomic
 from grader.engine.report.model import FigureView, feedback
 from grader.engine.report.plots import draw
@@ -36,8 +38,11 @@ def figures(g: StudentGrade) -> tuple[dict[str, tuple[bytes, FigureView]], dict[
 
 
 def write_feedback(out: Path, g: StudentGrade) -> None:
-    folder = Path(out) / g.student
+    folder = student_folder(out, g.student)
     drawn, failed = figures(g)
+    for old in (folder / "plots").glob("*.png"):  # a figure of a question now passed
+        if old.stem not in drawn:
+            old.unlink(missing_ok=True)
     images: dict[str, bytes] = {}
     paths: dict[str, str] = {}
     for qid, (png, _view) in drawn.items():
