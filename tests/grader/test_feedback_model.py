@@ -12,7 +12,6 @@ import numpy as np
 from fixtures.every_status import NOTEBOOKS, question
 
 from assignments.questions import QUESTIONS
-from grader.engine.extract import NOTE_NOT_RUN
 from grader.engine.judge import figures as judge_figures
 from grader.engine.judge.specs import get_spec
 from grader.engine.judge.specs.base import Outcome
@@ -26,7 +25,6 @@ from grader.engine.report.render import COMMENT_CHARS, feedback_markdown
 from grader.engine.results import Gradebook, StudentGrade
 
 QIDS = [q.id for q in QUESTIONS]
-NOT_RUN = "03_direct_evaluation.ipynb: " + NOTE_NOT_RUN.format(code="V = mc_evaluate(E)", cell=3)
 SYNTAX = "03_direct_evaluation.ipynb: cell 9, line 1: syntax error (invalid syntax)"
 NAMED = "03_direct_evaluation.ipynb: `mc_evaluate` was taken from cell 12"
 
@@ -42,7 +40,7 @@ def _all_notes(fb) -> list[str]:
 
 
 def test_a_correct_student_has_no_notes_and_nothing_to_fix():
-    fb = feedback(student(notes=[NOT_RUN, SYNTAX, NAMED]))
+    fb = feedback(student(notes=[SYNTAX, NAMED]))
     assert _all_notes(fb) == [] and fb.fix_first == []
     assert all(not nb.failing for nb in fb.notebooks)
     assert MSG_ALL_PASSED in feedback_markdown(fb, {})
@@ -50,7 +48,7 @@ def test_a_correct_student_has_no_notes_and_nothing_to_fix():
 
 def test_notes_appear_where_they_explain_a_lost_point():
     # control of the test above: the same notes, mc_evaluate now losing points
-    fb = feedback(student({"direct_evaluation.mc_evaluate": "failed"}, [NOT_RUN, SYNTAX, NAMED]))
+    fb = feedback(student({"direct_evaluation.mc_evaluate": "failed"}, [SYNTAX, NAMED]))
     section = next(nb for nb in fb.notebooks if nb.topic == "direct_evaluation")
     mc = next(q for q in fb.questions if q.qid == "direct_evaluation.mc_evaluate")
     assert mc.notes == [NAMED.split(": ", 1)[1]]  # it names the function: under it

@@ -17,13 +17,11 @@ penalty, an override) at the top.  A correct student's feedback has none.
 
 from __future__ import annotations
 
-import re
 import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
 from assignments.questions import TOPICS, get_question
-from grader.engine.extract import NOTE_NOT_RUN
 from grader.engine.results import CaseGrade, Gradebook, StudentGrade
 
 STATUS_TEXT = {
@@ -56,8 +54,6 @@ MSG_PRINTED = "Your code printed (first lines):"
 MSG_FIGURE_FAILED = "(the figure of this question could not be drawn: {error}; nothing is lost)"
 MSG_ALL_PASSED = "Every question passed: nothing to fix."
 OUTPUT_CHARS = 1500
-_NOT_RUN = re.compile(re.escape(NOTE_NOT_RUN).replace(re.escape("{code}"), ".*")
-                      .replace(re.escape("{cell}"), r"\d+"))  # fmt: skip
 #: how many questions "what to fix first" names, and how long one reason may be
 FIX_FIRST, REASON_CHARS = 3, 200
 
@@ -233,8 +229,6 @@ def _notes_by_notebook(g: StudentGrade) -> tuple[dict[str, list[str]], list[str]
     per: dict[str, list[str]] = {}
     whole: list[str] = []
     for n in g.notes:
-        if _NOT_RUN.search(n):  # an experiment cell the grader did not need: explains nothing
-            continue
         for prefix, topic in prefixes.items():
             if n.startswith(prefix):
                 per.setdefault(topic, []).append(n[len(prefix) :])
