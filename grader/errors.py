@@ -74,3 +74,7 @@ class ReleaseError(GraderError):
 
 class ReadableSubmissionsError(GraderError):
     """At the ``uid`` level the submissions folder must not be readable by other users."""
+
+
+class NotGradedError(GraderError):
+    """A command that reads a graded class was given a folder that holds none."""

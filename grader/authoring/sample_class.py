@@ -1,7 +1,7 @@
-"""The demo's sample class: six students a teacher recognises.
+"""The demo's sample class: seven students a teacher recognises.
 
 The class: ``reference`` (the reference written into every notebook), ``stubs``
-(the notebooks as handed out), and four plausible students:
+(the notebooks as handed out), and five plausible students:
 
 * ``ada``: good work with three classic slips (``np.argmax`` without random
   tie-breaking, first-visit instead of every-visit Monte Carlo, a wrong hand-worked
@@ -12,7 +12,13 @@ The class: ``reference`` (the reference written into every notebook), ``stubs``
 * ``cleo`` submits a zip; one function loops forever (a timeout), another
   prints a lot and returns None;
 * ``dan``: a damaged notebook (not valid JSON), a cell with a syntax error, and
-  no exploration notebook at all.
+  no exploration notebook at all;
+* ``eve`` hands in only the TD notebook, with ben's ``ema`` and ``td0_update``
+  renamed, re-commented and laid out anew: the pair the similarity report flags.
+
+Every function a student does not write differently is the reference's, so the
+similarity report lists each of them as matching the reference solution, as it
+would a leaked one.
 """
 
 from __future__ import annotations
@@ -78,6 +84,23 @@ BEN = {
 """,
 }
 
+EVE = {
+    "td0_update": """def td0_update(V, s, r, s_next, alpha, gamma):
+    # copy first
+    table = dict(V)
+    table[s] = V.get(s, 0.0) + alpha * (r + V.get(s_next, 0.0)
+                                        - V.get(s, 0.0))
+    return table
+""",
+    "ema": """def ema(xs, alpha, x0=0.0):
+    result, avg = [], x0  # the running averages
+    for value in xs:
+        avg = avg + alpha * (value - avg)
+        result.append(avg)
+    return np.array(result)
+""",
+}
+
 CLEO = {
     "greedy_probability": """def greedy_probability(epsilon, k):
     p = 0.0
@@ -123,5 +146,6 @@ def build_class(root: Path) -> Path:
             if topic == "direct_evaluation":
                 nb.cells.append(nbformat.v4.new_code_cell("def broken(:\n    pass\n"))
             samples.write(nb, subs / "dan" / name)
+    samples.write(samples.filled("td_learning", EVE), subs / "eve" / NOTEBOOKS["td_learning"])
     _zip(subs / "cleo", subs / "cleo.zip")
     return subs

@@ -25,6 +25,7 @@ VERBS = {
     "release": "release",
     "grade": "grade",
     "export": "export",
+    "similarity": "similarity",
     "questions": "questions",
     "validate": "validate",
     "demo": "demo",

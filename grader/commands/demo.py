@@ -12,6 +12,7 @@ from pathlib import Path
 from grader.authoring.sample_class import build_class
 from grader.commands.grade import jobs_count
 from grader.commands.paths import output_folder
+from grader.commands.similarity import run_similarity
 from grader.engine.pipeline import grade_class
 from grader.engine.report import print_gradebook
 
@@ -33,11 +34,13 @@ def run_demo(out: str, jobs: int = 2) -> int:
     out_path = Path(out)
     subs = build_class(out_path.parent / (out_path.name + "-class"))
     book = grade_class(subs, out_path, jobs=jobs, progress=True)
+    similarity = run_similarity(out_path)
     print()
     print_gradebook(book)
     print(
         f"\nsubmissions: {subs}\nfeedback:    {out_path}/<student>/feedback.html"
         f"\ngradebook:   {out_path}/gradebook.csv, gradebook.json, summary.txt, summary.png"
+        f"\n{similarity}"
         f"\n{len(book.students)} students in {book.seconds:.1f} s (isolation: "
         f"{book.isolation})",
         file=sys.stdout,

@@ -84,6 +84,11 @@ def add_parser(sub) -> None:
         help="percent of the maximum deducted per started day (or hour) late (default 10)",
     )
     grade.add_argument("--late-unit", choices=("day", "hour"), default="day")
+    grade.add_argument(
+        "--similarity",
+        action="store_true",
+        help="then write OUT/similarity.html and .csv (python -m grader similarity OUT)",
+    )
     loud = grade.add_mutually_exclusive_group()
     loud.add_argument(
         "--quiet", action="store_true", help="print nothing but errors (no progress, no table)"
@@ -134,6 +139,11 @@ def main(args, parser) -> int:
         if log.is_file():
             print(MSG_ERROR_LOG.format(log=log), file=sys.stderr)
         status = 3
+    similarity = None
+    if args.similarity:
+        from grader.commands.similarity import run_similarity
+
+        similarity = run_similarity(args.out)  # reads what was graded; changes no grade
     if verbosity == QUIET:
         return status
     print_gradebook(book)
@@ -141,6 +151,8 @@ def main(args, parser) -> int:
         f"\ngraded {len(book.students)} students ({book.regraded} now) in "
         f"{book.seconds:.1f} s, isolation {book.isolation}; written to {book.out}"
     )
+    if similarity:
+        print(similarity)
     if book.problems:
         print(MSG_NOT_GRADED.format(n=len(book.problems), out=book.out), file=sys.stderr)
     return status
