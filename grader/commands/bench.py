@@ -148,14 +148,44 @@ def add_parser(sub) -> None:
         "stub-only submission against starting a Jupyter kernel",
     )
     bench.add_argument(
+        "--similarity",
+        action="store_true",
+        help="time the similarity report of a synthetic class of --students (try 200)",
+    )
+    bench.add_argument(
         "--students",
         type=int,
         default=6,
-        help="class size of the grading benchmark (default 6)",
+        help="class size of the grading or similarity benchmark (default 6)",
     )
 
 
+def run_similarity_benchmark(students: int) -> int:
+    """The similarity report of a synthetic class: wall and CPU time, end to end."""
+    import tempfile
+    from pathlib import Path
+
+    from grader.commands.similarity import run_similarity
+    from grader.similarity.corpus import reference_code, template_hashes
+    from grader.similarity.synthetic import write_synthetic_class
+
+    with tempfile.TemporaryDirectory(prefix="rlgrader-bench-similarity-") as tmp:
+        out = write_synthetic_class(Path(tmp), students=students)
+        reference_code.cache_clear()  # timed cold, as the command runs
+        template_hashes.cache_clear()
+        cpu, wall = time.process_time(), time.perf_counter()
+        line = run_similarity(out)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        size = (out / "similarity.html").stat().st_size
+    print(f"similarity report, {students} synthetic students x {len(reference_code())} functions")
+    print(f"  {line}")
+    print(f"  wall {wall:.1f} s, CPU {cpu:.1f} s (one process), HTML {size / 1e6:.1f} MB")
+    return 0
+
+
 def main(args, parser) -> int:
+    if args.similarity:
+        return run_similarity_benchmark(students=args.students)
     if args.grading:
         return run_grading_benchmark(students=args.students)
     return run_benchmarks(runs=args.runs, steps=args.steps)

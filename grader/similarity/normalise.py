@@ -67,22 +67,20 @@ class _Tokens:
                     self.modules[a.asname or a.name] = f"{st.module or ''}.{a.name}"
             else:
                 self._bind(st)
-        self.own_attrs = {
-            n.attr
-            for n in ast.walk(tree)
-            if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store)
-        } | {
-            f.name
-            for c in ast.walk(tree)
-            if isinstance(c, ast.ClassDef)
-            for f in c.body
-            if isinstance(f, ast.FunctionDef | ast.AsyncFunctionDef)
-        }
+        self.own_attrs: set[str] = set()  # attributes and methods the student named
+        for n in ast.walk(tree):
+            if isinstance(n, ast.Attribute) and isinstance(n.ctx, ast.Store):
+                self.own_attrs.add(n.attr)
+            elif isinstance(n, ast.ClassDef):
+                self.own_attrs.update(
+                    f.name for f in n.body if isinstance(f, ast.FunctionDef | ast.AsyncFunctionDef)
+                )
         self.module_names = frozenset(self.modules)
         self.out: list[Token] = []
         self.inlined: set[str] = set()
         self.stack: list[str] = []
         self.shapes: dict[int, str] = {}
+        self.pruned: set[int] = set()
 
     def _bind(self, st: ast.stmt) -> None:
         if isinstance(st, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
@@ -172,7 +170,9 @@ class _Tokens:
                 self.visit(value)
 
     def visit_FunctionDef(self, node: ast.FunctionDef | ast.AsyncFunctionDef) -> None:
-        prune(node)
+        if id(node) not in self.pruned:
+            prune(node)
+            self.pruned.add(id(node))
         self.emit("Def", node)
         for d in node.decorator_list:
             self.visit(d)
@@ -284,6 +284,7 @@ def tokens(source: str, name: str, graded: frozenset[str] = frozenset()) -> list
         if isinstance(root, ast.FunctionDef | ast.AsyncFunctionDef):
             prune(root)
             expand_blocks(root, t.defs, t.claim)
+            t.pruned.add(id(root))
         t.visit(root)
     except RecursionError:
         return []

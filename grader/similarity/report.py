@@ -69,8 +69,8 @@ def _side(owner: str, source: str, hits: set[int]) -> dict[str, Any]:
     }
 
 
-def _pair_view(a_owner, a_src, a_fp: Fingerprints, b_owner, b_src, b_fp) -> list[dict]:
-    hits_a, hits_b = shared_lines(a_fp, b_fp)
+def _pair_view(a_owner, a_src, a_fp: Fingerprints, b_owner, b_src, b_fp, common) -> list[dict]:
+    hits_a, hits_b = shared_lines(a_fp, b_fp, common)
     return [_side(a_owner, a_src, hits_a), _side(b_owner, b_src, hits_b)]
 
 
@@ -87,6 +87,7 @@ def _function_view(ff: FunctionFlags) -> dict[str, Any]:
                 codes[j].owner,
                 codes[j].source,
                 fs.prints[j],
+                fs.common,
             ),
         }
         for i, j, s in ff.pairs[:MAX_SHOWN]
@@ -122,6 +123,7 @@ def _reference_views(cmp: Comparison) -> list[dict[str, Any]]:
                 REFERENCE,
                 ref.source if ref else "",
                 fs.reference_print or Fingerprints(),
+                fs.common,
             )
             by_owner.setdefault(fs.codes[i].owner, []).append(
                 {

@@ -5,7 +5,10 @@ A pair's score is the Dice coefficient of their fingerprint sets, ``2 |A & B| /
 shared, and lower when one side has much the other lacks.  Stubs are not compared
 (nobody wrote anything), nor is code with fewer than :data:`MIN_FINGERPRINTS`
 fingerprints once the released notebook's k-grams are removed: too short to tell
-a copy from the one way everybody writes it.
+a copy from the way everybody writes it.  A fingerprint that many students have
+(more than :data:`COMMON_MIN` and :data:`COMMON_SHARE` of the class) is the usual
+way to write the function: as in MOSS, sharing it is no evidence, so it counts in
+no pair's ``A & B`` (it still counts in ``|A|``, so common code dilutes nothing).
 
 All pairs of a function are counted at once, as a product of 0/1 matrices (students
 by fingerprints), so a class of 200 costs milliseconds per function.
@@ -22,6 +25,11 @@ from grader.similarity.fingerprint import Fingerprints, winnow
 from grader.similarity.normalise import tokens
 
 MIN_FINGERPRINTS = 5
+#: a fingerprint more than this many students have, and more than this share of the
+#: class, is ignored (MOSS's ``-m``, Dolos's threshold): it is how the function is
+#: usually written
+COMMON_MIN = 10
+COMMON_SHARE = 0.2
 
 
 @dataclass
@@ -40,6 +48,7 @@ class FunctionScores:
     reference_scores: np.ndarray = field(default_factory=lambda: np.zeros(0))
     short: list[Code] = field(default_factory=list)  #: attempted, too short to compare
     stubs: int = 0
+    common: frozenset[int] = frozenset()  #: fingerprints too common to count
 
     def pairs(self) -> list[tuple[int, int, float]]:
         """Every compared pair ``(i, j, score)`` with ``i < j``."""
@@ -53,8 +62,21 @@ def fingerprints_of(code: Code, template: frozenset[int]) -> Fingerprints:
     return winnow(tokens(code.source, code.name, GRADED_NAMES), template)
 
 
-def _dice(m: np.ndarray, other: np.ndarray) -> np.ndarray:
-    shared = m @ other.T
+def common_hashes(prints: list[Fingerprints]) -> frozenset[int]:
+    """The fingerprints more than :data:`COMMON_MIN` students and :data:`COMMON_SHARE` of
+    the class have: how the function is usually written, evidence against nobody."""
+    limit = max(COMMON_MIN, COMMON_SHARE * len(prints))
+    counts: dict[int, int] = {}
+    for fp in prints:
+        for h in fp.where:
+            counts[h] = counts.get(h, 0) + 1
+    return frozenset(h for h, n in counts.items() if n > limit)
+
+
+def _dice(m: np.ndarray, other: np.ndarray, rare: np.ndarray) -> np.ndarray:
+    """``2 |A & B| / (|A| + |B|)`` for every row pair, counting in ``A & B`` only the
+    ``rare`` columns: common code neither raises a score nor dilutes it."""
+    shared = (m * rare) @ other.T
     sizes_a = m.sum(axis=1)[:, None]
     sizes_b = other.sum(axis=1)[None, :]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -67,11 +89,19 @@ def score_function(
     """The scores of every pair of ``codes`` (one function's), and of each against
     ``reference``; k-grams in ``template`` count for nobody."""
     fs = FunctionScores(qid, reference=reference)
+    seen: dict[tuple[str, str], Fingerprints] = {}  # the same text is fingerprinted once
+    attempted: list[tuple[Code, Fingerprints]] = []
     for code in codes:
         if code.stub:
             fs.stubs += 1
             continue
-        fp = fingerprints_of(code, template)
+        key = (code.name, code.source)
+        fp = seen.get(key)
+        if fp is None:
+            fp = seen[key] = fingerprints_of(code, template)
+        attempted.append((code, fp))
+    fs.common = common_hashes([fp for c, fp in attempted if not c.cohort])
+    for code, fp in attempted:
         if len(fp.where) < MIN_FINGERPRINTS:
             fs.short.append(code)
             continue
@@ -87,24 +117,29 @@ def score_function(
     m = np.zeros((len(everyone), max(len(columns), 1)), dtype=np.float32)
     for row, fp in enumerate(everyone):
         m[row, [columns[h] for h in fp.where]] = 1.0
+    rare = np.ones(m.shape[1], dtype=np.float32)
+    rare[[columns[h] for h in fs.common if h in columns]] = 0.0
     n = len(fs.codes)
     students = m[:n]
-    fs.scores = _dice(students, students).astype(float)
+    fs.scores = _dice(students, students, rare).astype(float)
     np.fill_diagonal(fs.scores, np.nan)
     earlier = np.array([bool(c.cohort) for c in fs.codes], dtype=bool)
     fs.scores[np.ix_(earlier, earlier)] = np.nan  # earlier classes are not compared again
     if fs.reference_print is not None and len(fs.reference_print.where):
-        fs.reference_scores = _dice(students, m[n:]).astype(float)[:, 0]
+        fs.reference_scores = _dice(students, m[n:], rare).astype(float)[:, 0]
     else:
         fs.reference_scores = np.full(n, np.nan)
     return fs
 
 
-def shared_lines(a: Fingerprints, b: Fingerprints) -> tuple[set[int], set[int]]:
-    """The source lines of ``a`` and of ``b`` that the fingerprints they share cover."""
+def shared_lines(
+    a: Fingerprints, b: Fingerprints, common: frozenset[int] = frozenset()
+) -> tuple[set[int], set[int]]:
+    """The source lines of ``a`` and of ``b`` that the fingerprints they share (and
+    that are not ``common``) cover."""
     lines_a: set[int] = set()
     lines_b: set[int] = set()
-    for h in a.hashes & b.hashes:
+    for h in (a.hashes & b.hashes) - common:
         for lines in a.where[h]:
             lines_a.update(lines)
         for lines in b.where[h]:

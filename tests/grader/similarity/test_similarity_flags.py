@@ -116,3 +116,30 @@ def test_the_threshold_follows_each_function_s_own_spread():
     assert t_apart.value == flag.PAIR_FLOOR  # never below the floor
     small = flag.threshold(apart, flag.PAIR_FLOOR, people=flag.MIN_CLASS - 1)
     assert small.value == flag.PAIR_FLOOR and small.note
+
+
+def _usual_and_copies(usual: int) -> list[Code]:
+    """``usual`` students writing epsilon_greedy as the reference does (each renamed its
+    own way: the normalised code is the same), beside the originals, copies, independents."""
+    codes = [c for c in _class() if c.qid == "bandits.epsilon_greedy" and c.owner != "leak"]
+    leak = next(
+        c for c in _codes("leak", notebook("bandits", REFERENCE_COPY)) if c.qid == codes[0].qid
+    )
+    for n in range(usual):
+        source = leak.source.replace("values", f"v{n}").replace("top", f"t{n}")
+        codes.append(Code(f"usual{n:02d}", "", leak.qid, leak.name, source))
+    return codes
+
+
+def test_the_way_most_of_the_class_writes_a_function_is_evidence_against_nobody():
+    ff = compare_codes(_usual_and_copies(30)).functions[0]
+    assert not ff.reference  # 30 of 41 write it as the reference does: nobody's leak
+    assert ff.scores.common
+    assert frozenset({"original", "renamed"}) in _flagged(ff)  # a copy is still one
+    assert not [p for p in _flagged(ff) if any(o.startswith("usual") for o in p)]
+    # the control: when only a few write it that way, they are listed
+    few = compare_codes(_usual_and_copies(4)).functions[0]
+    assert not few.scores.common
+    assert sorted(few.scores.codes[i].owner for i, _ in few.reference) == [
+        f"usual{n:02d}" for n in range(4)
+    ]
