@@ -4,25 +4,25 @@ At grading time, for every function question of every notebook a student handed 
 the statements that extraction keeps for that function (its definition and,
 transitively, every helper, class and module-level name it reads:
 :attr:`~grader.engine.extract.Extraction.needs`) are joined in notebook order into
-one text and saved in the grader's state, ``OUT/.grader-state/<student>.code.json``
-(0600, the teacher's).  The file is written by the grader from the notebook's text
-alone; nothing in it is ever run or unpickled, it is read back with ``json.loads``
-and every field checked.  Saving it is a service to ``python -m grader similarity``:
+one text and saved in the grader's state, ``OUT/.grader-state/code/<id>.json``
+(0600, the teacher's; :mod:`grader.engine.outdir`).  The file is written by the
+grader from the notebook's text alone; nothing in it is ever run or unpickled, it
+is read back as the grader wrote it (:func:`~grader.engine.outdir.read_json`) and
+every field checked.  Saving it is a service to ``python -m grader similarity``:
 a failure here is logged (``grader-errors.log``) and costs no grade.
 """
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
 
 from assignments.questions import TOPICS, questions_for
+from grader.engine import outdir
 from grader.engine.extract import extract
-from grader.engine.report.files import write_atomic
 
-CODE_SUFFIX = ".code.json"
+CODE = "code"  #: OUT/.grader-state/code/<id>.json
 FORMAT = 1
 #: a kept text longer than this is cut (a notebook is at most a few MB anyway)
 MAX_CHARS = 200_000
@@ -48,16 +48,16 @@ def kept_code(nb: Any, topic: str) -> dict[str, dict[str, Any]]:
     return out
 
 
-def code_path(state: str | os.PathLike, student: str) -> Path:
-    """Where ``student``'s kept code is saved in the state folder ``state``
-    (``OUT/.grader-state``), beside their saved grade."""
-    return Path(state) / f"{student}{CODE_SUFFIX}"
+def code_path(out: str | os.PathLike, student: str) -> Path:
+    """Where ``student``'s kept code is saved: ``OUT/.grader-state/code/<id>.json``
+    (a folder of ids only, like the saved grades beside it)."""
+    return outdir.state_folder(out) / CODE / f"{student}.json"
 
 
-def write_kept(state: str | os.PathLike, sub: Any) -> None:
+def write_kept(out: str | os.PathLike, sub: Any) -> None:
     """Save the kept code of every notebook of one submission (an intake
-    :class:`~grader.engine.intake.Submission`) in the state folder ``state``; a
-    failure is logged in the output folder above it, never raised."""
+    :class:`~grader.engine.intake.Submission`) in OUT's state; a failure is logged,
+    never raised."""
     from grader.engine import guard
     from grader.engine.intake import match_topics
 
@@ -70,21 +70,16 @@ def write_kept(state: str | os.PathLike, sub: Any) -> None:
                 if tnb is not None and tnb.nb is not None:
                     functions.update(kept_code(tnb.nb, topic))
         data = {"format": FORMAT, "student": sub.student, "functions": functions}
-        write_atomic(code_path(state, sub.student), json.dumps(data, indent=0, sort_keys=True))
+        outdir.write_state(code_path(out, sub.student), data)
     except Exception as exc:  # noqa: BLE001 -- ours; the grade stands without it
-        guard.log_failure(
-            Path(state).parent, sub.student, sub.source, "the kept code (similarity)", exc
-        )
+        guard.log_failure(out, sub.student, sub.source, "the kept code (similarity)", exc)
 
 
-def read_kept(state: str | os.PathLike, student: str) -> dict[str, dict[str, Any]] | None:
-    """The kept code saved for ``student`` in the state folder ``state`` (question id
-    -> entry), or None when there is none (graded before it was kept, or unreadable)."""
-    try:
-        data = json.loads(code_path(state, student).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
+def read_kept(out: str | os.PathLike, student: str) -> dict[str, dict[str, Any]] | None:
+    """The kept code saved for ``student`` in OUT (question id -> entry), as the grader
+    wrote it, or None (graded before it was kept, or not the grader's file)."""
+    data = outdir.read_json(code_path(out, student))
+    if data is None or data.get("format") != FORMAT or data.get("student") != student:
         return None
     functions = data.get("functions")
     if not isinstance(functions, dict):

@@ -17,7 +17,6 @@ from pathlib import Path
 
 from assignments.questions import QUESTIONS, TOPICS
 from grader.engine.cells import cell_source, strip_ipython
-from grader.engine.grading_process import STATE_DIR
 from grader.engine.kept import kept_code, read_kept
 from grader.errors import NotGradedError
 from grader.similarity.fingerprint import kgram_hashes
@@ -63,7 +62,7 @@ def load_class(out: str | Path, cohort: str = "") -> tuple[list[Code], list[str]
     codes: list[Code] = []
     missing: list[str] = []
     for student in students:
-        kept = read_kept(out / STATE_DIR, str(student))
+        kept = read_kept(out, str(student))
         if kept is None:
             missing.append(str(student))
             continue

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from grader.engine.grading_process import STATE_DIR
 from grader.engine.kept import FORMAT, code_path
 from grader.engine.report.files import write_atomic
 from grader.similarity.corpus import reference_code
@@ -80,7 +79,7 @@ def write_synthetic_class(out: Path, students: int = 200, seed: int = 0) -> Path
         else:
             kept[name] = _student_code(rng)
         data = {"format": FORMAT, "student": name, "functions": kept[name]}
-        write_atomic(code_path(out / STATE_DIR, name), json.dumps(data))
+        write_atomic(code_path(out, name), json.dumps(data))
     book = {"questions": {q: {} for q in reference_code()}, "students": {n: {} for n in names}}
     write_atomic(out / "gradebook.json", json.dumps(book))
     return out

@@ -14,7 +14,7 @@ from fixtures.classes import notebook, write_class
 from fixtures.copies import COPIES, ORIGINAL, REFERENCE_COPY
 
 from grader.commands import main as cli_main
-from grader.engine.kept import CODE_SUFFIX
+from grader.engine.kept import code_path
 from grader.similarity import report
 from grader.similarity.compare import compare_codes
 from grader.similarity.corpus import Code, reference_code
@@ -79,10 +79,9 @@ def test_grade_with_similarity_writes_the_report_and_changes_no_grade(graded):
     assert not [r for r in rows if "quin" in r and ",pair," in r]
     assert "similarity.html" in (out / "summary.txt").read_text()
     # the kept code is the teacher's, plain data
-    state = out / ".grader-state"
-    kept = json.loads((state / f"olga{CODE_SUFFIX}").read_text())
+    kept = json.loads(code_path(out, "olga").read_text())
     assert "def epsilon_greedy" in kept["functions"]["bandits.epsilon_greedy"]["source"]
-    assert (state / f"olga{CODE_SUFFIX}").stat().st_mode & 0o077 == 0
+    assert code_path(out, "olga").stat().st_mode & 0o077 == 0
     # the command alone, again: the same report, the gradebook byte for byte as it was
     html = (out / "similarity.html").read_text()
     assert cli_main(["similarity", str(out)]) == 0
@@ -95,9 +94,8 @@ def test_an_earlier_class_is_added_with_against(graded, tmp_path):
     earlier = tmp_path / "OUT_2025"
     earlier.mkdir()
     (earlier / "gradebook.json").write_text(json.dumps({"students": {"olga": {}}}))
-    (earlier / ".grader-state").mkdir()
-    src = (graded / ".grader-state" / f"olga{CODE_SUFFIX}").read_text()
-    (earlier / ".grader-state" / f"olga{CODE_SUFFIX}").write_text(src)
+    code_path(earlier, "olga").parent.mkdir(parents=True)
+    code_path(earlier, "olga").write_text(code_path(graded, "olga").read_text())
     assert cli_main(["similarity", str(graded), "--against", str(earlier)]) == 0
     rows = (graded / "similarity.csv").read_text()
     assert "OUT_2025/olga" in rows  # last year's olga against this year's copies
