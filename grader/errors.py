@@ -76,5 +76,10 @@ class ReadableSubmissionsError(GraderError):
     """At the ``uid`` level the submissions folder must not be readable by other users."""
 
 
+class ReadableGraderFilesError(GraderError):
+    """At the ``uid`` level the reference, the grader, its cache and the course secret
+    must not be readable by other users."""
+
+
 class NotGradedError(GraderError):
     """A command that reads a graded class was given a folder that holds none."""
