@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from grader.engine.report.comment import short_comment
 from grader.engine.report.model import num
 from grader.engine.report.roster import (
     MSG_BAD_ROSTER,
@@ -187,10 +188,10 @@ def _cell(points: float, decimal_comma: bool) -> str:
     return text.replace(".", ",") if decimal_comma else text
 
 
-def _comment(s: dict | None) -> str:
+def _comment(s: dict | None, sid: str | None = None) -> str:
     if s is None:
         return NOTE_NO_SUBMISSION
-    return "; ".join(s.get("notes", []))
+    return short_comment(s, sid)
 
 
 # ----------------------------------------------------------------------- canvas
@@ -307,7 +308,7 @@ def _moodle_plain(book: dict) -> Export:
                 num(max_total),
                 "Yes",
                 "",
-                "" if why else _comment(s),
+                "" if why else _comment(s, sid),
             ]
         )
     result.text = buf.getvalue()
