@@ -17,6 +17,7 @@ from typing import Any
 
 import jinja2
 
+from grader.engine.report.classview import SIMILARITY_PAGE
 from grader.engine.report.files import write_atomic
 from grader.engine.report.text import CsvWriter
 from grader.similarity.compare import Comparison
@@ -25,7 +26,8 @@ from grader.similarity.fingerprint import Fingerprints
 from grader.similarity.flag import FunctionFlags
 from grader.similarity.score import shared_lines
 
-HTML_NAME, CSV_NAME = "similarity.html", "similarity.csv"
+HTML_NAME = SIMILARITY_PAGE  #: the name the class summary links, one definition
+CSV_NAME = "similarity.csv"
 MSG_VERDICT = "A similarity is a reason to look, not a verdict."
 MSG_NEVER_GRADES = "This report never changes a grade; nothing in it is sent to students."
 MSG_HOW = (
@@ -37,6 +39,9 @@ MSG_HOW = (
     "(median + 3.5 robust deviations, and at least the floor)."
 )
 MSG_SUMMARY_LINK = "similarity report: {name} (a reason to look, not a verdict)"
+#: where summary.html's own link to the report stands (engine/report/classview.py)
+HTML_ANCHOR = '<h2 id="picture">'
+HTML_LINK_TEXT = "Similarity between submissions"
 CSV_HEADER = ["question", "kind", "student", "other", "score", "threshold", "cluster"]
 #: pairs shown side by side per function (all of them are in the CSV)
 MAX_SHOWN = 10
@@ -185,12 +190,25 @@ def write_report(out: str | Path, cmp: Comparison) -> Path:
     out = Path(out)
     write_atomic(out / HTML_NAME, render_html(cmp))
     write_atomic(out / CSV_NAME, render_csv(cmp))
-    summary = out / "summary.txt"
-    link = MSG_SUMMARY_LINK.format(name=HTML_NAME)
-    try:
-        text = summary.read_text(encoding="utf-8")
-    except OSError:
-        text = None
-    if text is not None and link not in text:
-        write_atomic(summary, text.rstrip("\n") + "\n\n" + link + "\n")
+    _link_from_summaries(out)
     return out / HTML_NAME
+
+
+def _link_from_summaries(out: Path) -> None:
+    """Link the report from ``summary.txt`` and ``summary.html`` where they do not yet
+    (they link it themselves when written after it: ``grade`` again)."""
+    link = MSG_SUMMARY_LINK.format(name=HTML_NAME)
+    text = _read(out / "summary.txt")
+    if text is not None and link not in text:
+        write_atomic(out / "summary.txt", text.rstrip("\n") + "\n\n" + link + "\n")
+    html = _read(out / "summary.html")
+    if html is not None and f'href="{HTML_NAME}"' not in html and HTML_ANCHOR in html:
+        paragraph = f'<p><a href="{HTML_NAME}">{HTML_LINK_TEXT}</a></p>\n'
+        write_atomic(out / "summary.html", html.replace(HTML_ANCHOR, paragraph + HTML_ANCHOR, 1))
+
+
+def _read(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8") if path.is_file() else None
+    except (OSError, UnicodeDecodeError):
+        return None

@@ -78,6 +78,7 @@ def test_grade_with_similarity_writes_the_report_and_changes_no_grade(graded):
     assert "bandits.epsilon_greedy,reference,quin,reference solution" in "\n".join(rows)
     assert not [r for r in rows if "quin" in r and ",pair," in r]
     assert "similarity.html" in (out / "summary.txt").read_text()
+    assert 'href="similarity.html"' in (out / "summary.html").read_text()
     # the kept code is the teacher's, plain data
     kept = json.loads(code_path(out, "olga").read_text())
     assert "def epsilon_greedy" in kept["functions"]["bandits.epsilon_greedy"]["source"]
@@ -88,6 +89,7 @@ def test_grade_with_similarity_writes_the_report_and_changes_no_grade(graded):
     assert (out / "gradebook.json").read_bytes() == book
     assert (out / "similarity.html").read_text() == html
     assert (out / "summary.txt").read_text().count("similarity.html") == 1
+    assert (out / "summary.html").read_text().count('href="similarity.html"') == 1
 
 
 def test_an_earlier_class_is_added_with_against(graded, tmp_path):
