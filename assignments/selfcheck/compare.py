@@ -42,6 +42,11 @@ class Difference:
     where: str
     expected: str
     got: str
+    #: the key path of the differing entry inside the compared value (``("C",)``,
+    #: ``(3, 1)``); ``None`` when the value differs as a whole (type, shape, length)
+    key: tuple | None = ()
+    #: every differing entry's key path (set by :func:`compare` on the first difference)
+    keys: tuple = ()
 
 
 def fmt_value(x: Any, limit: int = 160) -> str:
@@ -102,22 +107,28 @@ def _plural(n: int) -> str:
     return "" if n == 1 else "s"
 
 
-def _value_difference(path: str, expected: Any, got: Any, more: int = 0) -> Difference:
+def _value_difference(
+    path: str, expected: Any, got: Any, more: int = 0, key: tuple = ()
+) -> Difference:
     where = msg.WHERE_VALUE.format(path=path, expected=fmt_value(expected), got=fmt_value(got))
     if more:
         where += msg.WHERE_MORE.format(n=more, s=_plural(more))
-    return Difference(where, fmt_value(expected), fmt_value(got))
+    return Difference(where, fmt_value(expected), fmt_value(got), key)
 
 
 def _type_difference(path: str, expected: str, got: Any) -> Difference:
     where = msg.WHERE_TYPE.format(path=path, expected_type=expected, got_type=_type_name(got))
-    return Difference(where, expected, _type_name(got))
+    return Difference(where, expected, _type_name(got), None)
 
 
 def compare(
     expected: Any, got: Any, tol: Tolerance = Tolerance(), path: str = "result"
 ) -> Difference | None:
     """``None`` if ``got`` matches ``expected``, else the first :class:`Difference`.
+
+    The difference's ``expected`` and ``got`` are the two values whole (a list, an
+    array, a table), with every entry that differs marked (:mod:`.marked`), so a
+    shift by one step shows as the pattern it is.
 
     Args:
         expected: the expected value: a number, bool, str, ``np.ndarray``, list, tuple
@@ -126,22 +137,33 @@ def compare(
         tol: tolerance for floating-point numbers.
         path: how to name the value in messages (``"V"``, ``"Q"``, ``"result"``).
     """
-    diffs = list(_walk(expected, got, tol, path))
+    from assignments.selfcheck.marked import render
+
+    diffs = list(_walk(expected, got, tol, path, ()))
     if not diffs:
         return None
     first, *rest = diffs
-    if not rest:
-        return first
-    more = len(rest)
-    where = first.where + msg.WHERE_MORE.format(n=more, s=_plural(more))
-    return Difference(where, first.expected, first.got)
+    where = first.where
+    if rest:
+        where += msg.WHERE_MORE.format(n=len(rest), s=_plural(len(rest)))
+    keys = tuple(d.key for d in diffs if d.key)
+    if _is_leaf(expected):
+        return Difference(where, first.expected, first.got, first.key, keys)
+    shown = set(keys)
+    return Difference(
+        where, render(expected, shown, mark=False), render(got, shown), first.key, keys
+    )
 
 
-def _walk(expected: Any, got: Any, tol: Tolerance, path: str):
+def _is_leaf(x: Any) -> bool:
+    return not isinstance(x, Mapping | list | tuple | np.ndarray)
+
+
+def _walk(expected: Any, got: Any, tol: Tolerance, path: str, key: tuple):
     """Yield a :class:`Difference` for every leaf that differs (type errors stop a branch)."""
     if isinstance(expected, bool | np.bool_):
         if not isinstance(got, bool | np.bool_) or bool(got) != bool(expected):
-            yield _value_difference(path, expected, got)
+            yield _value_difference(path, expected, got, key=key)
         return
     if isinstance(expected, Integral) and tol == EXACT:
         try:
@@ -150,28 +172,30 @@ def _walk(expected: Any, got: Any, tol: Tolerance, path: str):
             yield _type_difference(path, "an int", got)
             return
         if value != int(expected):
-            yield _value_difference(path, expected, got)
+            yield _value_difference(path, expected, got, key=key)
         return
     if _is_number(expected):
         if not _is_number(got):
             yield _type_difference(path, "a number", got)
         elif not _close(float(expected), float(got), tol):
-            yield _value_difference(path, expected, got)
+            yield _value_difference(path, expected, got, key=key)
         return
     if isinstance(expected, str):
         if got != expected:
-            yield _value_difference(path, expected, got)
+            yield _value_difference(path, expected, got, key=key)
         return
     if isinstance(expected, np.ndarray):
-        yield from _walk_array(expected, got, tol, path)
+        yield from _walk_array(expected, got, tol, path, key)
         return
     if isinstance(expected, Mapping):
         if not isinstance(got, Mapping):
             yield _type_difference(path, "a dict", got)
             return
         keys = list(expected) + [k for k in got if k not in expected]
-        for key in keys:
-            yield from _walk(expected.get(key, 0.0), got.get(key, 0.0), tol, f"{path}[{key!r}]")
+        for k in keys:
+            yield from _walk(
+                expected.get(k, 0.0), got.get(k, 0.0), tol, f"{path}[{k!r}]", (*key, k)
+            )
         return
     if isinstance(expected, tuple):
         if not isinstance(got, tuple | list) or len(got) != len(expected):
@@ -179,7 +203,7 @@ def _walk(expected: Any, got: Any, tol: Tolerance, path: str):
             yield _type_difference(path, what, got)
             return
         for i, (e, g) in enumerate(zip(expected, got, strict=True)):
-            yield from _walk(e, g, tol, f"{path}[{i}]")
+            yield from _walk(e, g, tol, f"{path}[{i}]", (*key, i))
         return
     if isinstance(expected, list):
         if isinstance(got, np.ndarray) and got.ndim == 1:
@@ -189,13 +213,13 @@ def _walk(expected: Any, got: Any, tol: Tolerance, path: str):
             return
         if len(got) != len(expected):
             where = msg.WHERE_LENGTH.format(path=path, expected=len(expected), got=len(got))
-            yield Difference(where, fmt_value(expected), fmt_value(got))
+            yield Difference(where, fmt_value(expected), fmt_value(got), None)
             return
         for i, (e, g) in enumerate(zip(expected, got, strict=True)):
-            yield from _walk(e, g, tol, f"{path}[{i}]")
+            yield from _walk(e, g, tol, f"{path}[{i}]", (*key, i))
         return
     if got != expected:
-        yield _value_difference(path, expected, got)
+        yield _value_difference(path, expected, got, key=key)
 
 
 #: a float32 array is compared within this many units of its precision (relative, and
@@ -214,7 +238,7 @@ def precision_tolerance(got: Any, expected: np.ndarray, rtol: float, atol: float
     return max(rtol, PRECISION_ULPS * F32_EPS), max(atol, PRECISION_ULPS * F32_EPS * scale)
 
 
-def _walk_array(expected: np.ndarray, got: Any, tol: Tolerance, path: str):
+def _walk_array(expected: np.ndarray, got: Any, tol: Tolerance, path: str, key: tuple = ()):
     if isinstance(got, list | tuple):
         try:
             got = np.asarray(got, dtype=float)
@@ -229,7 +253,7 @@ def _walk_array(expected: np.ndarray, got: Any, tol: Tolerance, path: str):
         return
     if got.shape != expected.shape:
         where = msg.WHERE_SHAPE.format(path=path, expected=expected.shape, got=got.shape)
-        yield Difference(where, fmt_value(expected), fmt_value(got))
+        yield Difference(where, fmt_value(expected), fmt_value(got), None)
         return
     if np.issubdtype(expected.dtype, np.integer) and tol == EXACT:
         bad = expected != got
@@ -243,4 +267,4 @@ def _walk_array(expected: np.ndarray, got: Any, tol: Tolerance, path: str):
     for index in np.argwhere(bad):
         idx = tuple(int(i) for i in index)
         label = ", ".join(map(str, idx))
-        yield _value_difference(f"{path}[{label}]", expected[idx], got[idx])
+        yield _value_difference(f"{path}[{label}]", expected[idx], got[idx], key=(*key, *idx))

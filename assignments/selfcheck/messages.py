@@ -33,7 +33,12 @@ CASE_INPUT = "      input:    {call}"
 CASE_EXPECTED = "      expected: {expected}"
 CASE_GOT = "      got:      {got}"
 CASE_WHERE = "      differs:  {where}"
+CASE_CAUSE = "      cause:    {cause}"
 CASE_HINT = "      hint:     {hint}"
+CASE_LEGEND = "                ({legend})"
+
+#: what a recognised mistake means (``Cause.means``)
+CAUSE = "this looks like {means}"
 
 #: ``where`` for a value that differs: ``V['C']: expected 4.0, got 9.0``.
 WHERE_VALUE = "{path}: expected {expected}, got {got}"

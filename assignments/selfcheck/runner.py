@@ -14,6 +14,7 @@ The runner lives in the student's kernel, so it is careful:
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import linecache
 import math
 import random
@@ -32,7 +33,8 @@ import numpy as np
 from assignments.questions import Question
 from assignments.selfcheck import messages as msg
 from assignments.selfcheck.compare import compare, fmt_value
-from assignments.selfcheck.spec import Expect, Failure, Property, Replay, call_text
+from assignments.selfcheck.marked import MARK, MARKED_LEGEND
+from assignments.selfcheck.spec import Cause, Expect, Failure, Property, Replay, call_text
 
 __all__ = ["CaseResult", "QuestionResult", "run_question", "protected_random_state"]
 
@@ -75,17 +77,33 @@ class CaseResult:
             return []
         f = self.failure
         out = [msg.CASE_FAILED.format(case=self.name)]
-        if f.call:
-            out.append(msg.CASE_INPUT.format(call=f.call))
-        if f.expected:
-            out.append(msg.CASE_EXPECTED.format(expected=f.expected))
-        if f.got:
-            out.append(msg.CASE_GOT.format(got=f.got))
-        if f.where:
-            out.append(msg.CASE_WHERE.format(where=f.where))
-        if f.hint:
-            out.append(msg.CASE_HINT.format(hint=f.hint))
+        fields = (
+            (msg.CASE_INPUT, "call", f.call),
+            (msg.CASE_EXPECTED, "expected", f.expected),
+            (msg.CASE_GOT, "got", f.got),
+            (msg.CASE_WHERE, "where", f.where),
+            (msg.CASE_CAUSE, "cause", f.cause),
+            (msg.CASE_HINT, "hint", f.hint),
+        )
+        for template, name, text in fields:
+            if text:
+                out.extend(_laid_out(template, name, text))
+        if _has_marks(f.got):
+            out.append(msg.CASE_LEGEND.format(legend=MARKED_LEGEND))
         return out
+
+
+def _has_marks(text: str) -> bool:
+    opening, closing = MARK.split("{}")
+    return opening in text and closing in text.split(opening, 1)[1]
+
+
+def _laid_out(template: str, name: str, text: str) -> list[str]:
+    """A field of several lines (a table) as its first line and indented others."""
+    first, *rest = text.split("\n")
+    head = template.format(**{name: first})
+    pad = " " * (len(template.format(**{name: ""})))
+    return [head] + [pad + line for line in rest]
 
 
 @dataclass
@@ -218,10 +236,44 @@ def _run_expect(
     for other, mistake in case.mistakes:
         if compare(store[f"{qid}::{other}"], selected, case.tol) is None:
             hint = mistake
-    return Failure(call, diff.expected, diff.got, diff.where, hint)
+    key = f"{qid}::{case.name}"
+    cause = _cause(case.causes, selected, expected, case.inputs, store, key, case.tol)
+    return Failure(call, diff.expected, diff.got, diff.where, hint, cause)
 
 
-def _run_replay(case: Replay, fn: Callable, expected: list) -> Failure | None:
+def _cause(
+    causes: tuple[Cause, ...],
+    got: Any,
+    expected: Any,
+    inputs: Callable[[], tuple[tuple, dict]],
+    store: Mapping[str, Any],
+    key: str,
+    tol,
+    step: int | None = None,
+) -> str:
+    """What the first recognised mistake means, or ``""``."""
+    for cause in causes:
+        try:
+            if cause.variant:
+                stored = store.get(cause.key(key))
+                if stored is None:
+                    continue
+                if step is not None:
+                    stored = stored[step]
+                if compare(stored, got, tol) is None:
+                    return msg.CAUSE.format(means=cause.means)
+            elif cause.test is not None:
+                args, kwargs = inputs()
+                if cause.test(got, expected, args, kwargs):
+                    return msg.CAUSE.format(means=cause.means)
+        except Exception:  # noqa: BLE001 -- a recogniser never turns a failure into an error
+            continue
+    return ""
+
+
+def _run_replay(
+    case: Replay, fn: Callable, expected: list, store: Mapping[str, Any], key: str
+) -> Failure | None:
     state = case.start()
     for i, (item, want) in enumerate(zip(case.items, expected, strict=True)):
         try:
@@ -236,19 +288,25 @@ def _run_replay(case: Replay, fn: Callable, expected: list) -> Failure | None:
         diff = compare(want, selected, case.tol, case.output)
         if diff is not None:
             where = msg.WHERE_STEP.format(step=i + 1, step_input=case.shown(item), where=diff.where)
-            return Failure(case.call, diff.expected, diff.got, where, case.hint)
+            cause = _cause(case.causes, selected, want, _no_inputs, store, key, case.tol, step=i)
+            return Failure(case.call, diff.expected, diff.got, where, case.hint, cause)
     return None
+
+
+def _no_inputs() -> tuple[tuple, dict]:
+    return (), {}
 
 
 def _run_case(case, fn: Callable, name: str, store: Mapping[str, Any], qid: str) -> Failure | None:
     if isinstance(case, Expect):
         return _run_expect(case, fn, name, store, qid)
     if isinstance(case, Replay):
-        return _run_replay(case, fn, store[f"{qid}::{case.name}"])
+        key = f"{qid}::{case.name}"
+        return _run_replay(case, fn, store[key], store, key)
     if isinstance(case, Property):
         failure = case.run(fn)
         if failure is not None and not failure.hint and case.hint:
-            failure = Failure(failure.call, failure.expected, failure.got, failure.where, case.hint)
+            failure = dataclasses.replace(failure, hint=case.hint)
         return failure
     raise TypeError(f"unknown case type {type(case).__name__}")
 
@@ -266,7 +324,7 @@ def _not_run_after(failure: Failure, case, cases: list) -> Failure:
     if not left:
         return failure
     where = failure.where + msg.NOT_RUN.format(n=left, s="" if left == 1 else "s")
-    return Failure(failure.call, failure.expected, failure.got, where, failure.hint)
+    return dataclasses.replace(failure, where=where)
 
 
 def run_question(

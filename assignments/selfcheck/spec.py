@@ -26,6 +26,7 @@ from typing import Any
 from assignments.selfcheck.compare import Tolerance, fmt_value
 
 __all__ = [
+    "Cause",
     "Expect",
     "Failure",
     "Fresh",
@@ -117,13 +118,46 @@ def _identity(x: Any) -> Any:
 
 @dataclass(frozen=True)
 class Failure:
-    """What a failing property reports (every field is plain text)."""
+    """What a failing case reports (every field is plain text).
+
+    ``cause`` names the mistake behind the failure when a case recognises it (a
+    return shifted by one step, the visit counted after the update); ``hint`` says in
+    words what the function must do, never the code of the fix.
+    """
 
     call: str
     expected: str
     got: str
     where: str = ""
     hint: str = ""
+    cause: str = ""
+
+
+@dataclass(frozen=True)
+class Cause:
+    """A known mistake a failing case recognises, and what it means.
+
+    Either ``test(got, expected, args, kwargs) -> bool`` recognises it from the
+    student's result, the reference's result and the inputs (a shift by one step, a
+    list in reverse order), or ``variant`` names a result stored beside the
+    reference's: the result a known mistaken version gives on the same inputs
+    (computed with the reference by ``python -m grader build-selfcheck``, from
+    :mod:`grader.authoring.mistakes`; the code of a mistake never ships).
+
+    Attributes:
+        means: what the failure means, completing "this looks like ..." (``"a
+            return shifted by one step: G_{t+1} stored for step t"``).
+        test: the recogniser, or ``None`` with ``variant``.
+        variant: the name of the stored result of the mistaken version.
+    """
+
+    means: str
+    test: Callable[[Any, Any, tuple, dict], bool] | None = None
+    variant: str = ""
+
+    def key(self, case_key: str) -> str:
+        """The key of the variant's stored result."""
+        return f"{case_key}::{self.variant}"
 
 
 @dataclass(frozen=True)
@@ -142,6 +176,8 @@ class Expect:
         mistakes: ``(other case name, hint)`` pairs: when the result equals the stored
             result of that other case of the question (first-visit values where
             every-visit ones were asked), the hint says so.
+        causes: the known mistakes this case recognises (:class:`Cause`), the first
+            that matches named in the failure.
     """
 
     name: str
@@ -153,6 +189,7 @@ class Expect:
     hint: str = ""
     diagnose: Callable[[Any], str | None] | None = None
     mistakes: tuple[tuple[str, str], ...] = ()
+    causes: tuple[Cause, ...] = ()
 
     def inputs(self) -> tuple[tuple, dict]:
         return tuple(materialise(a) for a in self.args), {
@@ -184,6 +221,8 @@ class Replay:
     tol: Tolerance = Tolerance()
     output: str = "result"
     hint: str = ""
+    #: the known mistakes the replay recognises (only stored variants: ``Cause.variant``)
+    causes: tuple[Cause, ...] = ()
     #: ``(state, tail)``: every step is ``state = fn(*state, *item, *tail)`` on a copy of
     #: ``state`` (a tuple of arguments), so the grader replays it as a sequence plan
     threaded: tuple[tuple, tuple] | None = None
