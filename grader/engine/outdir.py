@@ -8,11 +8,13 @@ grader's own files, so the two never share a folder::
     OUT/
     ├── students/<id>/          each student's feedback.md, feedback.html, plots/
     ├── gradebook.csv, gradebook.json, summary.txt, summary.png
+    ├── similarity.html, similarity.csv   (python -m grader similarity OUT)
     ├── canvas-import.csv, moodle-import.csv, overrides.csv, late-policy.json
     ├── grader-errors.log
     └── .grader-state/          the grader's own (0700)
         ├── grades/<id>.json    each student's saved grade (the resume state)
         ├── running/<id>        the pid of the pool process grading them
+        ├── code/<id>.json      each student's kept code per graded function (kept.py)
         └── overridden.json     the ids the last run overrode
 
 Under ``students/`` and ``grades/`` there are only ids, so any id is safe there.
