@@ -243,7 +243,11 @@ def test_grade_a_canvas_download_end_to_end(tmp_path, capsys):
 
     assert MSG_NOT_GRADED_HEAD.format(n=1) in (out / "summary.txt").read_text()
     feedback = (out / "students" / "smithjohn_12345" / "feedback.md").read_text()
-    assert "graded 01_bandits-1.ipynb" in feedback and "01_bandits.ipynb was ignored" in feedback
+    assert "| 01_bandits-1.ipynb |" in feedback  # the file graded, named in the feedback
+    assert any(
+        "graded 01_bandits-1.ipynb" in n and "01_bandits.ipynb was ignored" in n
+        for n in john["notes"]
+    )
 
 
 # ----------------------------------------------------------------------- late policy

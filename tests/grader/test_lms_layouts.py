@@ -259,14 +259,15 @@ def test_a_damaged_latest_upload_is_said_so_and_the_graded_file_named(tmp_path):
     (sub,) = intake.discover(write(tmp_path / "s", files))
     t = intake.match_topics(sub)["bandits"]
     assert t.file == "01_bandits.ipynb" and t.nb is not None
-    (note,) = [n for n in t.notes if n.startswith("your latest upload")]
+    # on the submission as a whole: the feedback shows it even at full marks
+    (note,) = [n for n in sub.notes if n.startswith("your latest upload")]
     assert "01_bandits-1.ipynb" in note and "graded 01_bandits.ipynb, an earlier upload" in note
     # the control: a readable latest upload is graded, with no such note
     files["doejane_99999_70002_01_bandits-1.ipynb"] = done()
     (sub,) = intake.discover(write(tmp_path / "t", files))
     t = intake.match_topics(sub)["bandits"]
     assert t.file == "01_bandits-1.ipynb"
-    assert not [n for n in t.notes if n.startswith("your latest upload")]
+    assert not [n for n in sub.notes + t.notes if n.startswith("your latest upload")]
 
 
 def test_late_without_a_recorded_time_invents_no_penalty(tmp_path):

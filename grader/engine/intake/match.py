@@ -268,14 +268,15 @@ def match_topics(sub: Submission) -> dict[str, TopicNotebook]:
             continue
         (key, f, nb, problem, how), others = cands[0], cands[1:]
         # a later upload that cannot be read is said so, never passed over in silence
+        # (a note on the submission as a whole: the student sees it whatever they earned)
         newer = [o for o in others if o[2] is None and o[0][1:3] < key[1:3]]
-        notes = [
+        sub.notes += [
             NOTE_LATEST_UNREADABLE.format(
                 topic=filename, latest=o[1].name, problem=o[3] or "unreadable", chosen=f.name
             )
             for o in newer[:1]
         ]
-        notes += [
+        notes = [
             NOTE_DUPLICATE.format(other=o[1].name, topic=filename, chosen=f.name)
             for o in others
             if not newer or o is not newer[0]

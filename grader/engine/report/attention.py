@@ -58,7 +58,7 @@ def items(book: Gradebook, s: StudentGrade) -> list[str]:
     if missing:
         found.append(ITEM_MISSING.format(files=", ".join(missing)))
     found += damaged
-    if any(n.startswith("your latest upload") or ": your latest upload" in n for n in s.notes):
+    if any(n.startswith("your latest upload") for n in s.notes):
         found.append(ITEM_LATEST_UNREADABLE)
     if s.penalty > 0:
         found.append(ITEM_LATE.format(penalty=round(s.penalty, 4)))
