@@ -340,3 +340,10 @@ def test_a_long_name_is_cut_never_the_lms_id(tmp_path):
     ids = sorted(s.student for s in subs)
     assert [i.rsplit("_", 1)[1] for i in ids] == ["12345", "22222"]
     assert all(len(i) <= intake.read.MAX_ID for i in ids)
+
+
+def test_a_gradescope_submission_without_its_folder_is_still_a_person(tmp_path):
+    files = {k: v for k, v in DOWNLOADS["gradescope"].items() if "9002" not in k}
+    found = intake.discover_class(place(tmp_path / "s", files, "zip"))
+    assert sorted(s.student for s in found.submissions) == sorted(PEOPLE["gradescope"])
+    assert [s.files for s in found.submissions if s.lms_id == "1003"] == [[]]

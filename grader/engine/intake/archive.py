@@ -53,6 +53,18 @@ def people_named(files: list[str], dirs: list[str]) -> tuple[str | None, int]:
     return ("canvas", len(canvas)) if len(canvas) >= len(moodle) else ("moodle", len(moodle))
 
 
+def without_folder(metadata: dict, items: list[Item], where: str) -> list[Item]:
+    """A person for every submission the export's metadata lists without a folder of
+    files: they handed something in, so they are in the gradebook (with nothing to
+    grade), never left out."""
+    have = {i.name for i in items if i.kind == "dir"}
+    return [
+        Item(name, "dir", Submission(name, f"{where}{name}"), meta=meta, where=where)
+        for name, meta in sorted(metadata.items())
+        if name not in have and meta.submitters
+    ]
+
+
 def _nfc(name: str) -> str:
     return unicodedata.normalize("NFC", name)
 
@@ -142,6 +154,7 @@ def archive_items(data: bytes, name: str, where: str) -> list[Item]:
             item.sub.notes += inner.notes + ([inner.problem] if inner.problem else [])
         # other files in a person's folder (Moodle's onlinetext.html, a PDF) are left
         # alone, as in a folder on disk: the person is there, with what they handed in
+    out += without_folder(metadata, out, where)
     if whole.problem:
         out.append(Item(name, "zip", Submission(name, name, problem=whole.problem), where=where))
     return out

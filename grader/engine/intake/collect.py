@@ -30,6 +30,7 @@ from grader.engine.intake.archive import (
     MSG_NOT_A_NOTEBOOK,
     archive_items,
     people_named,
+    without_folder,
     zip_names,
     zip_root,
 )
@@ -240,6 +241,7 @@ def _level(path: Path, where: str, intake: ClassIntake, top: bool = False) -> li
             items.append(Item(name, "zip", read_zip_file(Path(entry.path), name[:-4]), where=where))
         elif name.lower().endswith(".ipynb") or person_level:
             items.append(_loose_file(entry, name, where, loose))
+    items += without_folder(metadata, items, where)
     for entry, layout, n, data in downloads:
         name = _nfc(entry.name)
         if plain:
