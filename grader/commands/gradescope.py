@@ -300,15 +300,15 @@ def apply_late_policy(grade: StudentGrade, meta: dict, policy_file: Path | None)
     note says how it was computed (:func:`grader.engine.late.penalty_of`)."""
     from datetime import datetime
 
-    from grader.engine.late import LatePolicy, parse_deadline, penalty_of
+    from grader.engine.late import LatePolicy, LatePolicyError, parse_deadline, penalty_of
 
     if policy_file is None or not (meta.get("due_date") and meta.get("created_at")):
         return
     try:
         d = json.loads(Path(policy_file).read_text())
         policy = LatePolicy(parse_deadline(meta["due_date"]), float(d["percent"]), d["unit"])
-        grade.submitted_at = datetime.fromisoformat(meta["created_at"]).timestamp()
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+        grade.submitted_at = datetime.fromisoformat(str(meta["created_at"])[:64]).timestamp()
+    except (OSError, ValueError, KeyError, TypeError, OverflowError, LatePolicyError) as exc:
         raise GradescopeLayoutError(
             f"the late policy {policy_file} cannot be used: {exc}"
         ) from None
