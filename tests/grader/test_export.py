@@ -99,7 +99,7 @@ CANVAS_ROSTERS = {  # what Canvas's gradebook_exporter.rb writes, option by opti
         "LastName,FirstName,ID,SIS Login ID,Section,Old quiz (11),RL kit (777)\n"
         ",,,,,Manual Posting,\n"
         "    Points Possible,,,,,10,1\n"
-        "Smith,John,12345,jsmith,Sec A,=1+1,\n"
+        "Smith,John,12345,jsmith,Sec A,EX,\n"
         "García Núñez,José,33333,jgarcia,Sec A,4,\n"
         "Nobody,Ann,44444,anobody,Sec B,5,\n"
     ),
@@ -165,6 +165,20 @@ def test_canvas_export_fills_the_rosters_own_column_and_keeps_every_other_byte(
         bf, af = _split(b, delimiter), _split(a, delimiter)
         assert bf[:column] + bf[column + 1 :] == af[:column] + af[column + 1 :]
     assert text.startswith("\ufeff") == original.startswith(b"\xef\xbb\xbf")
+
+
+def test_a_roster_cell_a_spreadsheet_would_run_gets_its_apostrophe_a_dash_does_not(
+    graded, tmp_path
+):
+    roster = tmp_path / "roster.csv"
+    roster.write_text(
+        CANVAS_ROSTERS["plain"].replace('"Nobody, Ann"', '"=HYPERLINK(x)"').replace("Sec B", "@x")
+    )
+    status, text = _run(graded / "c-out", "canvas", roster, "--assignment", "RL kit")
+    assert status == 0
+    rows = list(csv.reader(io.StringIO(text)))
+    assert rows[4][:6] == ["'=HYPERLINK(x)", "44444", "S4", "anobody", "'@x", "5"]
+    assert rows[2][5] == "-"  # the LMS's own "no grade" stays as it is
 
 
 def roster_cells(text: str, variant: str) -> list[str]:

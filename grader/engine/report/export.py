@@ -40,6 +40,7 @@ from grader.engine.report.roster import (
     Record,
     Roster,
     RosterError,
+    inert,
     match_rows,
     number,
     participant_id,
@@ -52,6 +53,8 @@ from grader.errors import GraderError
 __all__ = ["MSG_BAD_ROSTER", "RosterError", "read_roster"]
 
 CANVAS_COLUMNS = ["Student", "ID", "SIS User ID", "SIS Login ID", "Section"]
+#: the column written when neither the roster nor --assignment names one
+NEW_ASSIGNMENT = "RL assignment"
 MOODLE_COLUMNS = [
     "Identifier",
     "Full name",
@@ -202,6 +205,8 @@ def canvas_assignment(roster: Roster, wanted: str | None) -> str:
         for c in roster.header
         if c and c not in CANVAS_FIXED and not CANVAS_TOTALS.search(c) and c != "Notes"
     ]
+    if not columns:  # the roster names no assignment yet: Canvas creates this one
+        return wanted or NEW_ASSIGNMENT
     if wanted is None:
         if len(columns) == 1:
             return columns[0]
@@ -240,7 +245,7 @@ def canvas_csv(
 ) -> Export:
     """The Canvas gradebook import file (see the module's docstring)."""
     if roster is None:
-        return _canvas_plain(book, assignment or "RL assignment")
+        return _canvas_plain(book, assignment or NEW_ASSIGNMENT)
     column = canvas_assignment(roster, assignment)
     pp = roster.points_possible()
     at = roster.column(column)
@@ -281,6 +286,8 @@ def moodle_csv(book: dict, roster: Roster | None = None, scale: bool = False) ->
         "Grade": lambda s: _cell(s["final"] * factor, roster.decimal_comma),
         "Feedback comments": _comment,
     }
+    if roster.column("Last modified (grade)") is None:  # required by Moodle's importer
+        cells["Last modified (grade)"] = lambda s: ""
     return _fill(book, roster, cells)
 
 
@@ -331,6 +338,7 @@ def _fill(book: dict, roster: Roster, cells: dict) -> Export:
     if unplaced and not whole:  # one of them may be any unmatched row: no 0 for anyone
         whole = WHY_UNPLACED.format(students=", ".join(unplaced))
     head = Record(list(roster.head.raw), list(roster.head.values), roster.head.end or "\n")
+    grade = next(iter(cells))  #: the grade's column (the others: comments, dates)
     at = {}
     for name in cells:
         if roster.column(name) is None:
@@ -358,11 +366,14 @@ def _fill(book: dict, roster: Roster, cells: dict) -> Export:
                 continue  # the roster's own cell: nothing is invented
             value = cells[name](s) if s is not None else ""
             if s is None:  # the whole class was graded: this person handed in nothing
-                value = "0" if name != "Feedback comments" else NOTE_NO_SUBMISSION
-                result.warnings.append(f"{who}: {NOTE_NO_SUBMISSION}")
+                value = {grade: "0", "Feedback comments": NOTE_NO_SUBMISSION}.get(name, "")
+                if name == grade:
+                    result.warnings.append(f"{who}: {NOTE_NO_SUBMISSION}")
             fields[column] = quote(value, roster.delimiter)
         rec.raw = fields
+    targets = set(at.values())
     for rec in roster.records:
+        inert(rec, targets if roster.is_student(rec) else set(), roster.delimiter)
         if not roster.is_student(rec):
             while len(rec.raw) < len(head.raw) and rec.raw != [""]:
                 rec.raw.append("")

@@ -18,7 +18,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from grader.engine.report.text import csv_cell
+from grader.engine.report.text import FORMULA_START, csv_cell
 from grader.errors import GraderError
 
 MSG_BAD_ROSTER = "{file} is not a {lms} roster: expected the columns {columns}"
@@ -26,7 +26,7 @@ MSG_ROSTER_UNREADABLE = "{file} cannot be read as a roster ({detail})"
 #: the columns each LMS's importer needs to match a row (one of each tuple)
 REQUIRED = {
     "canvas": (("ID",), ("Student", "LastName")),
-    "moodle": (("Identifier",), ("Grade",)),
+    "moodle": (("Identifier",),),
 }
 POINTS_POSSIBLE = "Points Possible"
 #: a roster larger than this is no class list
@@ -186,6 +186,19 @@ def read_roster(path: str | Path, lms: str) -> Roster:
         cells += pp.values
     roster.decimal_comma = any(re.fullmatch(r"\s*\d+,\d+\s*", c) for c in cells)
     return roster
+
+
+def inert(rec: Record, skip: set[int], delimiter: str) -> None:
+    """The roster's own cells of ``rec`` as they were, byte for byte, except one that a
+    spreadsheet would run as a formula (``=1+1``, ``@cmd``, ``-3+4``: a name a student
+    chose in the LMS): it gets the apostrophe every CSV of ours gives it.  A lone
+    ``-`` (the LMS's "no grade") and numbers stay as written."""
+    for k, value in enumerate(rec.values):
+        v = value.strip()
+        if k in skip or k >= len(rec.raw) or v in ("-", "") or number(v) is not None:
+            continue
+        if value.lstrip().startswith(FORMULA_START) and not rec.raw[k].startswith(("'", "\"'")):
+            rec.raw[k] = quote(str(csv_cell(value)), delimiter)
 
 
 def quote(value: str, delimiter: str) -> str:
