@@ -9,7 +9,8 @@ identifiers (Moodle; blind marking names everyone ``Participant``).
 
 Every field is kept as its raw text (quotes included) beside its value, and every
 record keeps its own line end: an export changes only the cells it fills, and
-every other byte of the roster comes back as it was (a ``-`` stays ``-``).
+every other byte of the roster comes back as it was (a ``-`` stays ``-``), but for
+a cell a spreadsheet would run as a formula (:func:`inert`).
 """
 
 from __future__ import annotations
