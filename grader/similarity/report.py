@@ -82,6 +82,9 @@ def _pair_view(a_owner, a_src, a_fp: Fingerprints, b_owner, b_src, b_fp, common)
 def _function_view(ff: FunctionFlags) -> dict[str, Any]:
     fs = ff.scores
     codes = fs.codes
+    member = {i: n for n, c in enumerate(ff.clusters) for i in c}
+    # a pair outside every cluster first: a cluster's members are named in its line
+    ordered = sorted(ff.pairs, key=lambda p: (p[0] in member, -p[2]))
     pairs = [
         {
             "score": _pct(s),
@@ -95,7 +98,7 @@ def _function_view(ff: FunctionFlags) -> dict[str, Any]:
                 fs.common,
             ),
         }
-        for i, j, s in ff.pairs[:MAX_SHOWN]
+        for i, j, s in ordered[:MAX_SHOWN]
     ]
     t = ff.pair_threshold
     return {
