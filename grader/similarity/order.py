@@ -15,6 +15,8 @@ import heapq
 
 from grader.similarity.dead_code import TERMINAL
 
+MAX_ORDERED = 400
+
 
 def _effects(st: ast.stmt, modules: frozenset[str]) -> tuple[set[str], set[str], bool]:
     """(names written, names read, is a barrier) of one statement; a method call
@@ -48,8 +50,9 @@ def canonical_order(
     body: list[ast.stmt], key, modules: frozenset[str] = frozenset()
 ) -> list[ast.stmt]:
     """``body`` with its independent statements in the order of ``key`` (a statement's
-    own tokens), every dependent pair in its original order."""
-    if len(body) < 2:
+    own tokens), every dependent pair in its original order.  A block of more than
+    :data:`MAX_ORDERED` statements keeps its order (the pairs cost its square)."""
+    if len(body) < 2 or len(body) > MAX_ORDERED:
         return body
     eff = [_effects(st, modules) for st in body]
     after: list[list[int]] = [[] for _ in body]

@@ -42,6 +42,10 @@ MSG_SUMMARY_LINK = "similarity report: {name} (a reason to look, not a verdict)"
 #: where summary.html's own link to the report stands (engine/report/classview.py)
 HTML_ANCHOR = '<h2 id="picture">'
 HTML_LINK_TEXT = "Similarity between submissions"
+MSG_FAILED = (
+    "{owner}'s code could not be compared ({why}): a failure of ours, not theirs; "
+    "their grade is untouched"
+)
 CSV_HEADER = ["question", "kind", "student", "other", "score", "threshold", "cluster"]
 #: pairs shown side by side per function (all of them are in the CSV)
 MAX_SHOWN = 10
@@ -113,6 +117,7 @@ def _function_view(ff: FunctionFlags) -> dict[str, Any]:
         "pairs": pairs,
         "hidden": max(0, len(ff.pairs) - MAX_SHOWN),
         "clusters": [[codes[i].owner for i in c] for c in ff.clusters],
+        "failed": [MSG_FAILED.format(owner=c.owner, why=why) for c, why in fs.failed],
         "reference": len(ff.reference),
     }
 

@@ -49,6 +49,8 @@ class FunctionScores:
     short: list[Code] = field(default_factory=list)  #: attempted, too short to compare
     stubs: int = 0
     common: frozenset[int] = frozenset()  #: fingerprints too common to count
+    #: code the comparison failed on (ours, never the student's): (code, why)
+    failed: list[tuple[Code, str]] = field(default_factory=list)
 
     def pairs(self) -> list[tuple[int, int, float]]:
         """Every compared pair ``(i, j, score)`` with ``i < j``."""
@@ -98,7 +100,11 @@ def score_function(
         key = (code.name, code.source)
         fp = seen.get(key)
         if fp is None:
-            fp = seen[key] = fingerprints_of(code, template)
+            try:
+                fp = seen[key] = fingerprints_of(code, template)
+            except Exception as exc:  # noqa: BLE001 -- ours: this code only, never the report
+                fs.failed.append((code, f"{type(exc).__name__}: {str(exc)[:200]}"))
+                continue
         attempted.append((code, fp))
     fs.common = common_hashes([fp for c, fp in attempted if not c.cohort])
     for code, fp in attempted:

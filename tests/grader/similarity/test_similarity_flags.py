@@ -143,3 +143,30 @@ def test_the_way_most_of_the_class_writes_a_function_is_evidence_against_nobody(
     assert sorted(few.scores.codes[i].owner for i, _ in few.reference) == [
         f"usual{n:02d}" for n in range(4)
     ]
+
+
+def test_hostile_code_costs_at_most_its_own_comparison(monkeypatch):
+    from grader.similarity import score
+
+    qid, name = "bandits.run_testbed", "run_testbed"
+    good = [c for c in _class() if c.qid == qid and c.owner in ("original", "renamed")]
+    deep = "def run_testbed(e):\n    return " + "-" * 100_000 + "e\n"
+    long = "def run_testbed(e):\n" + "".join(f"    a{i} = e + {i}\n" for i in range(3000))
+    long += "    return " + " + ".join(f"a{i}" for i in range(3000)) + "\n"
+    broken = "def run_testbed(e:\n"
+    codes = good + [
+        Code(who, "", qid, name, src)
+        for who, src in (("deep", deep), ("long", long), ("broken", broken), ("ours", "# x\n"))
+    ]
+    real = score.fingerprints_of
+
+    def failing(code, template):
+        if code.owner == "ours":
+            raise KeyError("a bug of ours")
+        return real(code, template)
+
+    monkeypatch.setattr(score, "fingerprints_of", failing)
+    ff = compare_codes(codes).functions[0]  # 3000 statements in one block: not reordered
+    assert frozenset({"original", "renamed"}) in _flagged(ff)  # the others are compared
+    assert [c.owner for c, _ in ff.scores.failed] == ["ours"]
+    assert {"deep", "broken"} <= {c.owner for c in ff.scores.short}
