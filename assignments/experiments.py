@@ -71,7 +71,8 @@ def play_bandit(
     q0: float = 0.0,
     drift: float = 0.0,
     seed: int = 0,
-) -> tuple[np.ndarray, np.ndarray]:
+    spread: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Play ``runs`` k-armed bandit problems side by side with one strategy.
 
     Every step, for every run ``i``: ``a = choose(Q[i], N[i], t, rng)`` (t counts
@@ -93,10 +94,15 @@ def play_bandit(
         q0: Initial estimates (5.0 for the optimistic agent of Figure 2.3).
         drift: Standard deviation of the random walk of ``q*`` per step.
         seed: Seeds the problems and, separately, the agent's ``rng``.
+        spread: Also return the standard error of ``mean_reward`` at every step (the
+            standard deviation of the rewards over the runs, over the square root of
+            ``runs``): a band of two standard errors shows how much of a curve's
+            wiggle is the noise of averaging only ``runs`` problems.
 
     Returns:
         ``(mean_reward, optimal_fraction)``, arrays of shape ``(steps,)``: the reward
-        averaged over runs, and the fraction of runs whose arm was optimal, per step.
+        averaged over runs, and the fraction of runs whose arm was optimal, per step;
+        with ``spread``, ``(mean_reward, optimal_fraction, reward_standard_error)``.
     """
     problems_rng, agent_rng = make_rng(seed), make_rng(10_000 + seed)
     bandit = BanditBatch(runs, k=k, rng=problems_rng)
@@ -104,13 +110,14 @@ def play_bandit(
         bandit.q_star[:] = 0.0
     Q, N = np.full((runs, k), float(q0)), np.zeros((runs, k))
     Q_rows, N_rows = list(Q), list(N)  # row views: writing into them writes into Q and N
-    mean_reward, optimal = np.empty(steps), np.empty(steps)
+    mean_reward, optimal, error = np.empty(steps), np.empty(steps), np.empty(steps)
     for t in range(1, steps + 1):
         chosen = [choose(Q_rows[i], N_rows[i], t, agent_rng) for i in range(runs)]
         actions = np.array(chosen, dtype=int)
         rewards = bandit.pull(actions)
         optimal[t - 1] = bandit.is_optimal(actions).mean()
         mean_reward[t - 1] = rewards.mean()
+        error[t - 1] = rewards.std(ddof=1) / np.sqrt(runs) if runs > 1 else 0.0
         for i, (a, r) in enumerate(zip(actions.tolist(), rewards.tolist(), strict=True)):
             q, n = update(Q_rows[i], N_rows[i], a, r)
             if q is not Q_rows[i]:  # an update that returns new arrays: keep them
@@ -119,6 +126,8 @@ def play_bandit(
                 N_rows[i][:] = n
         if drift > 0:
             bandit.q_star += problems_rng.normal(0.0, drift, size=(runs, k))
+    if spread:
+        return mean_reward, optimal, error
     return mean_reward, optimal
 
 

@@ -9,10 +9,18 @@ In a notebook::
     check()                           # the same, the topic guessed from your functions
 
 Each question gets one line (``PASS``, ``FAIL``, ``NOT ATTEMPTED``, ``MISSING``,
-``FORM OK``) and, for every failing public case, the input, what was expected, what
-came back, where they differ and a hint.  A stub reports "not attempted" and nothing
-here ever stops the notebook.  Numeric answers are checked only for their form (a
-finite number): their values are the grader's business.
+``NOT CHECKED``) and, for every failing public case, the input, what was expected and
+what came back (lists, arrays and tables whole, the differing entries marked
+``>like this<``), where they differ, the cause when the case recognises the mistake
+("this looks like a return shifted by one step") and a hint in words, never the fix as
+code.  A stub reports "not attempted" and nothing here ever stops the notebook.
+
+Each function is judged on its own, as the grader does: a function that calls another
+graded function (``mc_evaluate`` calling ``discounted_returns``, ``q_learning``
+calling a pasted ``epsilon_greedy``) is checked after it, and is ``NOT CHECKED``
+("fix discounted_returns first") while that one fails.  A numeric answer is checked
+against salted hashes of every value the grader accepts (:mod:`.answers`), so the
+check says whether it is right without the value being stored.
 
 The public cases are the lecture's examples and properties (a probability that must
 come out at ``1 - eps + eps / k``, two runs with one seed that must agree); the
@@ -36,9 +44,11 @@ from typing import Any
 
 from assignments.questions import NOTEBOOKS, QUESTIONS, TOPICS, Question, questions_for
 from assignments.selfcheck import messages as msg
+from assignments.selfcheck.callees import graded_callees
 from assignments.selfcheck.cases import CASES
-from assignments.selfcheck.data import load_expected
+from assignments.selfcheck.data import load_answer_digests, load_expected
 from assignments.selfcheck.runner import (
+    BLOCKED,
     FAILED,
     MISSING,
     NOT_ATTEMPTED,
@@ -66,6 +76,10 @@ class Report:
     def count(self, status: str) -> int:
         return sum(r.status == status for r in self.results)
 
+    def result(self, qid: str) -> QuestionResult | None:
+        """The verdict on question ``qid``, if it was checked."""
+        return next((r for r in self.results if r.qid == qid), None)
+
     def text(self) -> str:
         lines = list(self.problems)
         for result in self.results:
@@ -78,7 +92,7 @@ class Report:
                     msg.SUMMARY.format(
                         topic=self.target,
                         passed=sum(r.passed for r in self.results),
-                        failed=self.count(FAILED) + self.count(MISSING),
+                        failed=self.count(FAILED) + self.count(MISSING) + self.count(BLOCKED),
                         not_attempted=self.count(NOT_ATTEMPTED),
                     )
                 )
@@ -147,8 +161,8 @@ def run_checks(
     if namespace is None:
         namespace = _caller_namespace(1)
     targets = [target] if target is None or isinstance(target, str) else list(target)
-    store = load_expected()
     report = Report(targets[0] or "" if len(targets) == 1 else f"the {len(targets)} targets")
+    done: dict[str, QuestionResult] = {}
     for t in targets:
         label, questions, problem = _resolve(t, namespace)
         if problem:
@@ -157,14 +171,49 @@ def run_checks(
             report.target = label or report.target
         for question in questions:
             if question.kind == "answer":
-                report.results.append(check_answer(question, namespace))
+                digests = load_answer_digests().get(question.id)
+                report.results.append(check_answer(question, namespace, digests))
                 continue
             fn = namespace.get(question.name)
             if not callable(fn):
                 report.results.append(_missing(question, namespace))
                 continue
-            report.results.append(run_question(question, fn, CASES[question.id], store))
+            _check_function(question, fn, namespace, done, report)
     return report
+
+
+def _check_function(
+    question: Question,
+    fn: Any,
+    namespace: Mapping[str, Any],
+    done: dict[str, QuestionResult],
+    report: Report,
+    callee: bool = False,
+) -> QuestionResult:
+    """Check ``fn``, after the graded functions it calls (each once per report): a
+    caller whose callee fails its own checks is not judged ("fix X first"), since
+    its failures would only repeat the callee's.  A callee's verdict is shown only
+    when it fails (or when it was asked for)."""
+    if question.id in done:
+        result = done[question.id]
+        if not callee and result not in report.results:
+            report.results.append(result)
+        return result
+    done[question.id] = QuestionResult(question.id, BLOCKED)  # a cycle stops here
+    failing = []
+    for callee_q, callee_fn in graded_callees(fn, question):
+        result = _check_function(callee_q, callee_fn, namespace, done, report, callee=True)
+        if result.status in (FAILED, BLOCKED):
+            failing.append(callee_q)
+    if failing:
+        detail = msg.DETAIL_FIX_FIRST.format(callee=failing[0].name, qid=failing[0].id)
+        result = QuestionResult(question.id, BLOCKED, detail)
+    else:
+        result = run_question(question, fn, CASES[question.id], load_expected())
+    done[question.id] = result
+    if not callee or result.status in (FAILED, BLOCKED):
+        report.results.append(result)
+    return result
 
 
 def check(

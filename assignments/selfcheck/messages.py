@@ -15,10 +15,15 @@ FAIL = "FAIL"
 NOT_ATTEMPTED = "NOT ATTEMPTED"
 MISSING = "MISSING"
 FORM_OK = "FORM OK"
+BLOCKED = "NOT CHECKED"
 
 DETAIL_CASES = " ({passed}/{total} public cases)"
 DETAIL_NOT_ATTEMPTED = " (the stub still raises NotImplementedError)"
 DETAIL_ANSWER_NONE = " ({name} is still None)"
+DETAIL_FIX_FIRST = (
+    " (it calls {callee}, which fails its self-check ({qid}): fix {callee} first. "
+    "Each function is graded on its own: a mistake in {callee} costs points only in {callee})"
+)
 DETAIL_FORM_OK = " ({name} = {value}; the grader checks the value)"
 DETAIL_MISSING = " (no {what} named {name!r} in this notebook{suggestion})"
 SUGGESTION = "; did you mean {names}?"
@@ -63,6 +68,17 @@ ERROR_NOT_IMPLEMENTED_INSIDE = (
 ANSWER_NOT_A_NUMBER = "{name} must be a number (int or float), got {value!r} of type {type}"
 ANSWER_NOT_FINITE = "{name} must be a finite number, got {value!r}"
 ANSWER_HINT = "write the number you worked out, e.g. {name} = 0.5"
+DETAIL_ANSWER_RIGHT = " ({name} = {value}: right, to within {tol:g})"
+ANSWER_EXPECTED = "the number the lecture's data gives, to within {tol:g}"
+ANSWER_WRONG = (
+    "{name} is not within {tol:g} of the grader's value (your number, rounded to "
+    "{decimals} decimals, is compared with a salted hash of every value the grader "
+    "accepts; the value itself is stored nowhere)"
+)
+ANSWER_WRONG_HINT = (
+    "work it out again from the data the question names, step by step; two decimals "
+    "are enough, and a fraction such as 3/4 may be written as 0.75"
+)
 
 UNKNOWN_TARGET = "check({target!r}): there is no question or topic {target!r}.{suggestion}"
 NO_TOPIC = (

@@ -38,12 +38,13 @@ from assignments.selfcheck.spec import Cause, Expect, Failure, Property, Replay,
 
 __all__ = ["CaseResult", "QuestionResult", "run_question", "protected_random_state"]
 
-PASSED, FAILED, NOT_ATTEMPTED, MISSING, FORM_OK = (
+PASSED, FAILED, NOT_ATTEMPTED, MISSING, FORM_OK, BLOCKED = (
     "passed",
     "failed",
     "not attempted",
     "missing",
     "form ok",
+    "blocked",  # it calls a graded function that fails its own checks
 )
 
 _PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
@@ -88,8 +89,8 @@ class CaseResult:
         for template, name, text in fields:
             if text:
                 out.extend(_laid_out(template, name, text))
-        if _has_marks(f.got):
-            out.append(msg.CASE_LEGEND.format(legend=MARKED_LEGEND))
+            if name == "got" and _has_marks(text):
+                out.append(msg.CASE_LEGEND.format(legend=MARKED_LEGEND))
         return out
 
 
@@ -127,6 +128,7 @@ class QuestionResult:
             NOT_ATTEMPTED: msg.NOT_ATTEMPTED,
             MISSING: msg.MISSING,
             FORM_OK: msg.FORM_OK,
+            BLOCKED: msg.BLOCKED,
         }[self.status]
         dots = "." * max(3, msg.LINE_WIDTH - len(self.qid))
         head = msg.LINE.format(qid=self.qid, dots=dots, status=label, detail=self.detail)
@@ -232,6 +234,10 @@ def _run_expect(
     diff = compare(expected, selected, case.tol, case.output)
     if diff is None:
         return None
+    for other in case.also:  # another correct version's result, accepted as the grader does
+        stored = store.get(f"{qid}::{case.name}::{other}")
+        if stored is not None and compare(stored, selected, case.tol) is None:
+            return None
     hint = (case.diagnose(selected) if case.diagnose else None) or case.hint
     for other, mistake in case.mistakes:
         if compare(store[f"{qid}::{other}"], selected, case.tol) is None:
@@ -371,8 +377,14 @@ def run_question(
     return QuestionResult(question.id, status, detail, failing, seconds)
 
 
-def check_answer(question: Question, namespace: Mapping[str, Any]) -> QuestionResult:
-    """Only the form of a numeric answer: a finite int or float (the value is the grader's)."""
+def check_answer(
+    question: Question, namespace: Mapping[str, Any], digests: frozenset[str] | None = None
+) -> QuestionResult:
+    """A numeric answer: a finite int or float, and, when the answer's digests are known
+    (:mod:`assignments.selfcheck.answers`), whether it lies within the grader's
+    tolerance of the grader's value, without that value being stored anywhere."""
+    from assignments.selfcheck.answers import DECIMALS, TOLERANCE, digest
+
     name = question.name
     if name not in namespace:
         return QuestionResult(
@@ -399,6 +411,19 @@ def check_answer(question: Question, namespace: Mapping[str, Any]) -> QuestionRe
         return QuestionResult(
             question.id, FAILED, "", [CaseResult("the form of the answer", failure)]
         )
-    return QuestionResult(
-        question.id, FORM_OK, msg.DETAIL_FORM_OK.format(name=name, value=fmt_value(value))
+    shown = fmt_value(value)
+    if not digests:
+        return QuestionResult(
+            question.id, FORM_OK, msg.DETAIL_FORM_OK.format(name=name, value=shown)
+        )
+    if digest(question.id, float(value)) in digests:
+        detail = msg.DETAIL_ANSWER_RIGHT.format(name=name, value=shown, tol=TOLERANCE)
+        return QuestionResult(question.id, PASSED, detail)
+    failure = Failure(
+        f"{name} = {shown}",
+        msg.ANSWER_EXPECTED.format(tol=TOLERANCE),
+        shown,
+        msg.ANSWER_WRONG.format(name=name, tol=TOLERANCE, decimals=DECIMALS),
+        msg.ANSWER_WRONG_HINT,
     )
+    return QuestionResult(question.id, FAILED, "", [CaseResult("the value of the answer", failure)])

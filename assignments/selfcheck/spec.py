@@ -178,6 +178,10 @@ class Expect:
             every-visit ones were asked), the hint says so.
         causes: the known mistakes this case recognises (:class:`Cause`), the first
             that matches named in the failure.
+        also: names of stored results of *other correct* versions (``Cause.variant``
+            style, from :mod:`grader.authoring.mistakes`): a result equal to one of
+            them passes too, as the grader accepts it (the visit counted after the
+            target in exploration Q-learning).
     """
 
     name: str
@@ -190,6 +194,7 @@ class Expect:
     diagnose: Callable[[Any], str | None] | None = None
     mistakes: tuple[tuple[str, str], ...] = ()
     causes: tuple[Cause, ...] = ()
+    also: tuple[str, ...] = ()
 
     def inputs(self) -> tuple[tuple, dict]:
         return tuple(materialise(a) for a in self.args), {

@@ -96,8 +96,10 @@ with your implementation, and each `ANSWER_... = None` with your number. Leave t
 cells as they are; you may add your own cells anywhere. After every function a
 `check("...")` cell runs the public self-checks and explains what differs; the grader runs
 more cases, with the time limits stated in each notebook. A number you work out by hand
-(`ANSWER_... = ...`) gets only `FORM OK` from its self-check: the check sees that it is a
-plain number, not whether it is right; the grader compares it with its own value. Use only
+(`ANSWER_... = ...`) is checked against a salted hash of every value the grader accepts
+(within 0.005), so the self-check says whether it is right without storing it. Each
+function is graded on its own: a mistake in one costs points only there, never in a
+function that calls it. Use only
 the random generator you are given (`rng`, or `make_rng(seed)`), never `np.random.*`
 directly.
 

@@ -6,7 +6,11 @@ The self-checks ship with the student bundle, so they cannot run the reference;
 instead the reference's result of every *public* :class:`~assignments.selfcheck.spec.Expect`
 and :class:`~assignments.selfcheck.spec.Replay` case is computed here once and written
 to ``assignments/selfcheck/public_expected.json``.  ``--check`` (and a test) fail when
-the file is stale.  Nothing about the grader's hidden cases goes into it.
+the file is stale.  Nothing about the grader's hidden cases goes into it.  Beside
+each result it stores those of the known mistakes the case recognises
+(:mod:`grader.authoring.mistakes`), and a salted slow hash of every numeric answer's
+values within the grader's tolerance (:mod:`assignments.selfcheck.answers`), so a
+student can tell whether a number worked by hand is right without being told it.
 """
 
 from __future__ import annotations
@@ -17,10 +21,12 @@ from pathlib import Path
 from typing import Any
 
 from assignments.questions import get_question
+from assignments.selfcheck.answers import digests_within
 from assignments.selfcheck.cases import CASES
 from assignments.selfcheck.codec import encode
 from assignments.selfcheck.data import EXPECTED_PATH
 from assignments.selfcheck.spec import Expect, Replay
+from grader.authoring.mistakes import variant
 
 __all__ = ["build_expected", "render", "write_expected"]
 
@@ -44,21 +50,43 @@ def build_expected() -> dict[str, Any]:
             key = f"{qid}::{case.name}"
             if key in store:
                 raise ValueError(f"two cases of {qid} are named {case.name!r}")
-            if isinstance(case, Expect):
-                args, kwargs = case.inputs()
-                store[key] = encode(case.select(fn(*args, **kwargs)), sort_keys=True)
-            elif isinstance(case, Replay):
-                state, outs = case.start(), []
-                for item in case.items:
-                    state = case.step(fn, state, item)
-                    outs.append(encode(case.select(state), sort_keys=True))
-                store[key] = outs
+            if isinstance(case, Expect | Replay):
+                store[key] = _result(case, fn)
+                # the results of the known mistakes the case recognises (mistakes.py)
+                named = [c.variant for c in case.causes if c.variant]
+                named += list(getattr(case, "also", ()))
+                for name in named:
+                    store[f"{key}::{name}"] = _result(case, variant(qid, name))
     return store
+
+
+def _result(case, fn) -> Any:
+    """``fn``'s encoded (selected) result on the case: one value, or one per replayed step."""
+    if isinstance(case, Expect):
+        args, kwargs = case.inputs()
+        return encode(case.select(fn(*args, **kwargs)), sort_keys=True)
+    state, outs = case.start(), []
+    for item in case.items:
+        state = case.step(fn, state, item)
+        outs.append(encode(case.select(state), sort_keys=True))
+    return outs
+
+
+def build_answer_digests() -> dict[str, list[str]]:
+    """Answer question id -> the digests of every value the grader accepts."""
+    from grader.engine.judge.specs import ANSWER_ATOL
+    from grader.engine.judge.specs.answers import reference_answers
+
+    return {
+        qid: digests_within(qid, value, ANSWER_ATOL)
+        for qid, value in sorted(reference_answers().items())
+    }
 
 
 def render() -> str:
     """The file's text."""
-    return json.dumps({"about": HEADER, "expected": build_expected()}, indent=1) + "\n"
+    data = {"about": HEADER, "expected": build_expected(), "answers": build_answer_digests()}
+    return json.dumps(data, indent=1) + "\n"
 
 
 def write_expected(path: Path = EXPECTED_PATH, check: bool = False) -> int:

@@ -83,7 +83,10 @@ BAD = [
         "def epsilon_greedy(Q, epsilon, rng):\n"
         "    if rng.random() < epsilon:\n        return int(rng.integers(len(Q)))\n"
         "    return int(np.argmax(Q))\n",
-        ["x epsilon = 0 breaks ties uniformly at random", "np.argmax always returns the first"],
+        [
+            "x epsilon = 0 breaks ties uniformly at random",
+            "ties always given to the first best action",
+        ],
     ),
     (
         "bandits.epsilon_greedy",
@@ -99,13 +102,13 @@ BAD = [
         "def epsilon_greedy(Q, epsilon, rng):\n"
         "    if np.random.random() < epsilon:\n        return int(np.random.randint(len(Q)))\n"
         "    return int(np.random.choice(np.flatnonzero(Q == Q.max())))\n",
-        ["x two generators from one seed give the same actions", "never from np.random"],
+        ["x two generators from one seed give the same actions", "drawn from np.random"],
     ),
     (
         "bandits.update_sample_average",
         "def update_sample_average(Q, N, action, reward):\n"
         "    Q[action] += (reward - Q[action]) / (N[action] + 1)\n    return Q, N\n",
-        ["(Q, N)[1][1]: expected 1.0, got 0.0", "first N[action] += 1"],
+        ["(Q, N)[1][1]: expected 1.0, got 0.0", "a count that never grows"],
     ),
     (
         "bandits.run_testbed",
@@ -126,7 +129,7 @@ BAD = [
         "    V = dict(V)\n"
         "    V[s] = V.get(s, 0.0) + alpha * (r + gamma * V[s_next] - V.get(s, 0.0))\n"
         "    return V\n",
-        ["your function raised KeyError: 'x'", "V.get(s_next, 0.0)", "did not run"],
+        ["your function raised KeyError: 'x'", "is worth 0", "did not run"],
     ),
     (
         "td_learning.td0_evaluate",
@@ -153,7 +156,7 @@ BAD = [
         "def sarsa_update(Q, s, a, r, s_next, a_next, terminated, alpha, gamma):\n"
         "    target = r if terminated else r + gamma * np.max(Q[s_next])\n"
         "    Q[s, a] += alpha * (target - Q[s, a])\n    return Q\n",
-        ["is the first where your result differs", "not the max"],
+        ["is the first where your result differs", "not the best one"],
     ),
     (
         "exploration.exploration_function",
@@ -193,7 +196,12 @@ def test_the_rendered_failure_reads_as_specified():
         "      got:      0.9",
         "      differs:  result: expected 0.91, got 0.9",
     ]
-    assert result.lines()[6] == hint
+    assert result.lines()[6] == msg.CASE_CAUSE.format(
+        cause=msg.CAUSE.format(
+            means="the explore branch's own chance of the greedy action left out (only 1 - epsilon)"
+        )
+    )
+    assert result.lines()[7] == hint
 
 
 # --------------------------------------------------- correct, but written differently
@@ -328,10 +336,16 @@ def test_check_of_the_notebook_guesses_the_topic(capsys):
         ("0.75", "failed", "must be a number (int or float), got '0.75' of type str"),
         (float("nan"), "failed", "must be a finite number"),
         (True, "failed", "must be a number"),
-        (3, "form ok", "the grader checks the value"),
+        (3, "failed", "is not within 0.005 of the grader's value"),
+        (0.5, "failed", "a salted hash of every value the grader accepts"),
+        (0.75, "passed", "ANSWER_EXERCISE_2_1 = 0.75: right, to within 0.005"),
+        (0.7549, "passed", "right, to within 0.005"),
+        (0.7451, "passed", "right, to within 0.005"),
+        (0.7562, "failed", "is not within 0.005"),
+        (3 / 4, "passed", "right"),
     ],
 )
-def test_numeric_answers_are_checked_for_form_only(value, status, fragment):
+def test_numeric_answers_are_checked_without_storing_them(value, status, fragment):
     result = only(run_checks("bandits.ANSWER_EXERCISE_2_1", {"ANSWER_EXERCISE_2_1": value}))
     assert result.status == status
     assert fragment in "\n".join(result.lines())
@@ -425,7 +439,7 @@ def test_no_case_stores_a_numeric_answer():
         return {k for v in values if isinstance(v, dict) for k in v}
 
     for key in stored:
-        qid, name = key.split("::")
+        qid, name = key.split("::")[:2]
         if qid == "bandits.greedy_probability":
             case = next(c for c in CASES[qid] if c.name == name)
             assert (case.kwargs.get("epsilon"), case.kwargs.get("k")) != (0.5, 2)

@@ -21,7 +21,7 @@ from grader.authoring.notebooks import NOTEBOOK_DIR, render
 
 TOPICS = list(NOTEBOOKS)
 VERDICT = re.compile(
-    r"^(?P<qid>[a-z_]+\.[A-Za-z0-9_]+) \.{3,} (?P<status>PASS|FAIL|NOT ATTEMPTED|MISSING|FORM OK)\b"
+    r"^(?P<qid>[a-z_]+\.[A-Za-z0-9_]+) \.{3,} (?P<status>PASS|FAIL|NOT ATTEMPTED|MISSING|NOT CHECKED|FORM OK)\b"
 )
 #: The aim is 20 s per notebook with the reference on an idle 2-core machine (one kernel
 #: at a time); the limit leaves room for two kernels at once on a machine shared with other
@@ -29,15 +29,20 @@ VERDICT = re.compile(
 REFERENCE_TIME_LIMIT = 60.0
 SANITY = re.compile(r"^(ok|CHECK): ")
 #: Self-check verdicts that the GOOD variants of tests/grader/fixtures/variants.py earn
-#: although the grader gives them full marks.  Left: q_learning_exploration, whose
-#: public runs are not yet the grader's (its self-check compares exact tables, which
-#: the GOOD variant's visit counted after the target does not reproduce; the grader
-#: accepts both orders).  Resolved: epsilon_schedule (the grader judges decay_steps <= 0
-#: too, and the variant follows the rule), sarsa (the public runs are one list; the
-#: self-check no longer judges the greedy return the grader does not judge).
-KNOWN_SELFCHECK_DISAGREEMENTS = {
-    ("exploration.q_learning_exploration", "FAIL"),
-}
+#: although the grader gives them full marks: none.  Resolved: q_learning_exploration
+#: (the visit counted after the target is accepted by both, ``Expect.also``),
+#: epsilon_schedule (the grader judges decay_steps <= 0 too, and the variant follows the
+#: rule), sarsa (the public runs are one list; the self-check no longer judges the
+#: greedy return the grader does not judge).
+KNOWN_SELFCHECK_DISAGREEMENTS: set[tuple[str, str]] = set()
+
+
+def _checked(nb) -> set[str]:
+    """The questions a notebook's self-checks report: its own, and the functions pasted
+    into it from earlier notebooks (checked where they are pasted)."""
+    topic = nb.metadata["rlcourse"]["topic"]
+    borrowed = nb.metadata["rlcourse"].get("borrowed", {})
+    return {q.id for q in questions_for(topic)} | set(borrowed.values())
 
 
 def _cells(nb, tag):
@@ -218,8 +223,7 @@ def test_runs_with_the_reference_and_every_self_check_passes(executed, topic):
     run = executed[(topic, "reference")]
     assert run.returncode == 0 and not _errors(run.nb), (_errors(run.nb), run.stderr)
     verdicts = _verdicts(run.nb)
-    expected = {q.id for q in questions_for(topic)}
-    assert {qid for qid, _ in verdicts} == expected
+    assert {qid for qid, _ in verdicts} == _checked(run.nb)
     bad = [(qid, status) for qid, status in verdicts if status not in ("PASS", "FORM OK")]
     assert not bad, bad
     assert msg.SUMMARY_ALL_PASSED.format(topic=topic) in _stdout(run.nb)
@@ -243,7 +247,7 @@ def test_runs_with_differently_written_correct_functions(executed, topic):
     assert len(sanity) == len(_sanity(reference.nb))
     assert all(line.startswith("ok: ") for line in sanity), sanity
     verdicts = _verdicts(run.nb)
-    assert {qid for qid, _ in verdicts} == {q.id for q in questions_for(topic)}
+    assert {qid for qid, _ in verdicts} == _checked(run.nb)
     odd = {(qid, status) for qid, status in verdicts if status not in ("PASS", "FORM OK")}
     assert odd <= KNOWN_SELFCHECK_DISAGREEMENTS, odd
     assert not any(line.startswith("(skipped") for line in _stdout(run.nb))

@@ -14,10 +14,12 @@ from assignments.selfcheck.cases import (
     model_based,
     q_learning,
     td_learning,
+    testbed,
 )
 
 CASES: dict[str, list] = {
     **bandits.CASES,
+    **testbed.CASES,
     **model_based.CASES,
     **direct_evaluation.CASES,
     **td_learning.CASES,

@@ -7,8 +7,17 @@ from collections import Counter
 import numpy as np
 
 from assignments.selfcheck.compare import fmt_value
-from assignments.selfcheck.messages import HINT_COPY_ARRAY
-from assignments.selfcheck.spec import Expect, Failure, Fresh, Inputs, Property, call_text, threaded
+from assignments.selfcheck.messages import CAUSE, HINT_COPY_ARRAY
+from assignments.selfcheck.spec import (
+    Cause,
+    Expect,
+    Failure,
+    Fresh,
+    Inputs,
+    Property,
+    call_text,
+    threaded,
+)
 from assignments.selfcheck.stats import (
     FALSE_FAIL,
     SEED_BASE,
@@ -26,8 +35,25 @@ _HINT_GREEDY_P = (
     "the greedy one included, so it adds epsilon / k to the 1 - epsilon of the greedy branch"
 )
 
+
+def _explore_branch_left_out(got, expected, args, kwargs) -> bool:
+    return abs(float(got) - (1 - kwargs["epsilon"])) <= 1e-9
+
+
+_GREEDY_P_CAUSES = (
+    Cause(
+        "the explore branch's own chance of the greedy action left out (only 1 - epsilon)",
+        _explore_branch_left_out,
+    ),
+)
+
 GREEDY_PROBABILITY = [
-    Expect("ten arms, epsilon = 0.1", kwargs={"epsilon": 0.1, "k": 10}, hint=_HINT_GREEDY_P),
+    Expect(
+        "ten arms, epsilon = 0.1",
+        kwargs={"epsilon": 0.1, "k": 10},
+        hint=_HINT_GREEDY_P,
+        causes=_GREEDY_P_CAUSES,
+    ),
     Expect("never explore, epsilon = 0", kwargs={"epsilon": 0.0, "k": 5}, hint=_HINT_GREEDY_P),
     Expect("always explore, epsilon = 1", kwargs={"epsilon": 1.0, "k": 4}, hint=_HINT_GREEDY_P),
     Expect("a single arm, k = 1", kwargs={"epsilon": 0.3, "k": 1}, hint=_HINT_GREEDY_P),
@@ -48,11 +74,20 @@ def _bad_action(actions, k):
     return None
 
 
-def _frequencies(name, Q, epsilon, n, seed, probs, hint):
+def _fits(counts, n, probs) -> bool:
+    for a, p in enumerate(probs):
+        lo, hi = binomial_bounds(n, p)
+        if not lo <= counts[a] <= hi:
+            return False
+    return True
+
+
+def _frequencies(name, Q, epsilon, n, seed, probs, hint, causes=()):
     """A property: over ``n`` draws, action ``a`` comes up about ``probs[a] * n`` times.
 
-    Its inputs are declared: the grader draws the same ``n`` actions from the same
-    generator and judges them with its own binomial test."""
+    ``causes`` are ``(other probabilities, what they mean)``: counts that fit those
+    name the mistake.  Its inputs are declared: the grader draws the same ``n``
+    actions from the same generator and judges them with its own binomial test."""
 
     def run(fn):
         call = call_text("epsilon_greedy", (np.array(Q, dtype=float), epsilon)) + f" with {_RNG}"
@@ -70,12 +105,16 @@ def _frequencies(name, Q, epsilon, n, seed, probs, hint):
             lo, hi = binomial_bounds(n, p)
             if not lo <= counts[a] <= hi:
                 got = ", ".join(f"{b}: {counts[b]}" for b in range(len(Q)))
+                cause = next(
+                    (CAUSE.format(means=m) for alt, m in causes if _fits(counts, n, alt)), ""
+                )
                 return Failure(
                     f"{n} calls of {call}",
                     f"action {a} {count_text(n, p)}" if p > 0 else f"action {a} never",
                     f"counts {{{got}}}",
                     f"action {a} came up {counts[a]} times ({_CHANCE})",
                     hint,
+                    cause,
                 )
         return None
 
@@ -97,8 +136,11 @@ def _same_seed_same_actions(fn):
             "made from the same seed",
             "the same 60 actions both times",
             f"call {i}: {first[i]} the first time, {second[i]} the second",
-            hint="draw random numbers only from rng (rng.random(), rng.integers(), rng.choice()), "
-            "never from np.random or random, so that a seed repeats a run",
+            hint="draw every random number from the generator passed in as rng, so that a "
+            "seed repeats a run",
+            cause=CAUSE.format(
+                means="random numbers drawn from np.random or random instead of the rng passed in"
+            ),
         )
     return None
 
@@ -141,8 +183,12 @@ EPSILON_GREEDY = [
         3000,
         1,
         [0, 1 / 3, 1 / 3, 0, 1 / 3],
-        "np.argmax always returns the first of several maxima; pick uniformly among "
-        "np.flatnonzero(Q == Q.max()) with rng.choice",
+        "choose uniformly at random, with rng, among all the actions whose estimate equals "
+        "the largest one",
+        causes=(
+            ([0, 1, 0, 0, 0], "ties always given to the first best action (what np.argmax does)"),
+            ([0, 0, 0, 0, 1], "ties always given to the last best action"),
+        ),
     ),
     _frequencies(
         f"the greedy action comes up with probability 1 - eps + eps/k (eps = {_EPS}, k = {_K})",
@@ -153,6 +199,19 @@ EPSILON_GREEDY = [
         [_EPS / _K, _EPS / _K, _P_GREEDY, _EPS / _K],
         "explore with probability epsilon by choosing uniformly among ALL k actions "
         "(the greedy one included), otherwise choose greedily",
+        causes=(
+            (
+                [_EPS / (_K - 1), _EPS / (_K - 1), 1 - _EPS, _EPS / (_K - 1)],
+                "exploring only among the other actions: the greedy action left out of the "
+                "random choice",
+            ),
+            ([0, 0, 1, 0], "never exploring: epsilon is not used"),
+            ([_EPS, 0, 1 - _EPS, 0], "exploring always with the same action"),
+            (
+                [(1 - _EPS) / _K, (1 - _EPS) / _K, _EPS + (1 - _EPS) / _K, (1 - _EPS) / _K],
+                "the two branches swapped: exploring with probability 1 - epsilon",
+            ),
+        ),
     ),
     _frequencies(
         "epsilon = 1 chooses uniformly among all actions",
@@ -161,7 +220,8 @@ EPSILON_GREEDY = [
         3000,
         4,
         [1 / 3] * 3,
-        "with epsilon = 1, always explore",
+        "with epsilon = 1 every action is a random one, the greedy one no likelier than the others",
+        causes=(([1, 0, 0], "never exploring: epsilon is not used"),),
     ),
     Property(
         "two generators from one seed give the same actions",
@@ -177,8 +237,44 @@ EPSILON_GREEDY = [
 
 # ----------------------------------------------------------- update_sample_average
 _HINT_MEAN = (
-    "first N[action] += 1, then Q[action] += (reward - Q[action]) / N[action]; "
-    "return the pair (Q, N)"
+    "count the new reward first, then move the action's estimate towards the reward by one "
+    "over the new count; only that action changes; return the pair (Q, N)"
+)
+
+
+def _pair_parts(got, args):
+    Q0, N0, a, r = args
+    Q, N = (np.asarray(x, dtype=float) for x in got)
+    return np.asarray(Q0, dtype=float), np.asarray(N0, dtype=float), int(a), float(r), Q, N
+
+
+def _counted_after(got, expected, args, kwargs) -> bool:
+    Q0, N0, a, r, Q, N = _pair_parts(got, args)
+    if N0[a] == 0:
+        return not np.isfinite(Q[a])
+    return bool(np.isclose(Q[a], Q0[a] + (r - Q0[a]) / N0[a]))
+
+
+def _not_counted(got, expected, args, kwargs) -> bool:
+    Q0, N0, a, r, Q, N = _pair_parts(got, args)
+    return bool(np.array_equal(N, N0))
+
+
+def _replaced(got, expected, args, kwargs) -> bool:
+    Q0, N0, a, r, Q, N = _pair_parts(got, args)
+    return N0[a] > 0 and bool(np.isclose(Q[a], r))
+
+
+_MEAN_CAUSES = (
+    Cause(
+        "the visit counted after the update: the step divides by the old count (0 on an "
+        "arm's first pull)",
+        _counted_after,
+    ),
+    Cause("a count that never grows: N is returned unchanged", _not_counted),
+    Cause(
+        "the estimate replaced by the reward instead of averaged with the earlier ones", _replaced
+    ),
 )
 
 
@@ -194,12 +290,14 @@ UPDATE_SAMPLE_AVERAGE = [
         args=(np.zeros(3), np.zeros(3), 1, 2.0),
         output="(Q, N)",
         hint=_HINT_MEAN,
+        causes=_MEAN_CAUSES,
     ),
     Expect(
         "a third reward: Q[0] = 2 after 2 pulls, reward 5",
         args=(np.array([2.0, 0.0]), np.array([2.0, 0.0]), 0, 5.0),
         output="(Q, N)",
         hint=_HINT_MEAN,
+        causes=_MEAN_CAUSES,
     ),
     threaded(
         "rewards 1, 3, 2 for arm 0, then 4 for arm 2: the running means",
@@ -213,149 +311,8 @@ UPDATE_SAMPLE_AVERAGE = [
     ),
 ]
 
-# --------------------------------------------------------------------- run_testbed
-
-
-def _read_curves(out, steps):
-    if not isinstance(out, tuple | list) or len(out) != 2:
-        return None, f"{fmt_value(out, 60)} (expected the pair (mean_reward, optimal_fraction))"
-    reward, optimal = (np.asarray(x, dtype=float) for x in out)
-    for name, arr in (("mean_reward", reward), ("optimal_fraction", optimal)):
-        if arr.shape != (steps,):
-            return None, f"{name} of shape {arr.shape}"
-        if not np.all(np.isfinite(arr)):
-            return None, f"{name} contains nan or inf"
-    return (reward, optimal), None
-
-
-_SHAPES_KW = {"runs": 200, "steps": 100, "k": 10, "seed": 1}
-_SEED_KW = {"runs": 100, "steps": 50, "k": 5}
-_RANDOM_KW = {"runs": 500, "steps": 200, "k": 10, "seed": 5}
-_LEARNS_KW = {"runs": 400, "steps": 300, "k": 10, "seed": 6}
-
-
-def _testbed_shapes(fn):
-    kwargs = _SHAPES_KW
-    call = call_text("run_testbed", (0.1,), kwargs)
-    curves, problem = _read_curves(fn(0.1, **kwargs), 100)
-    if problem:
-        return Failure(
-            call, "two finite arrays of shape (100,)", problem, hint="one value per step"
-        )
-    _, optimal = curves
-    scaled = optimal * 200
-    if optimal.min() < 0 or optimal.max() > 1 or not np.allclose(scaled, np.round(scaled)):
-        return Failure(
-            call,
-            "optimal_fraction in [0, 1], a multiple of 1/runs = 1/200 at every step",
-            fmt_value(optimal),
-            hint="optimal_fraction[t] = (number of runs whose action at step t was optimal) / runs",
-        )
-    return None
-
-
-def _testbed_seed(fn):
-    kwargs = _SEED_KW
-    a = fn(0.1, seed=3, **kwargs)
-    b = fn(0.1, seed=3, **kwargs)
-    c = fn(0.1, seed=4, **kwargs)
-    call = call_text("run_testbed", (0.1,), {**kwargs, "seed": 3})
-    same = all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(a, b, strict=True))
-    if not same:
-        return Failure(
-            call + ", twice",
-            "the same curves both times",
-            "different curves",
-            hint="make every random number from make_rng(seed) (problems and rewards included: "
-            "BanditBatch(runs, k, rng=rng)); never use np.random directly",
-        )
-    if all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(a, c, strict=True)):
-        return Failure(
-            call + " and seed=4",
-            "different curves for different seeds",
-            "the same curves",
-            hint="the seed argument must seed the generator",
-        )
-    return None
-
-
-def _testbed_random_play(fn):
-    kwargs = _RANDOM_KW
-    runs, steps, k = kwargs["runs"], kwargs["steps"], kwargs["k"]
-    call = call_text("run_testbed", (1.0,), kwargs)
-    curves, problem = _read_curves(fn(1.0, **kwargs), steps)
-    if problem:
-        return Failure(call, f"two finite arrays of shape ({steps},)", problem)
-    reward, optimal = curves
-    n = runs * steps
-    lo, hi = binomial_bounds(n, 1 / k)
-    if not lo <= optimal.sum() * runs <= hi:
-        return Failure(
-            call,
-            f"with epsilon = 1 every arm is equally likely: optimal actions {count_text(n, 1 / k)}",
-            f"{optimal.sum() * runs:.0f} optimal actions",
-            f"the fraction of optimal actions averages {optimal.mean():.4f}, not about {1 / k} "
-            f"({_CHANCE})",
-            hint="compare each run's action with the optimal arm of ITS problem "
-            "(BanditBatch.optimal_action[i])",
-        )
-    bound = 5.0 * np.sqrt(1.0 / (k * runs) + 1.0 / n)
-    if abs(reward.mean()) > bound:
-        return Failure(
-            call,
-            f"with epsilon = 1 the average reward is about 0 (within +-{bound:.3f})",
-            f"average reward {reward.mean():.4f}",
-            hint="mean_reward[t] is the reward at step t averaged over the runs",
-        )
-    return None
-
-
-def _testbed_learns(fn):
-    kwargs = _LEARNS_KW
-    call = call_text("run_testbed", (0.1,), kwargs)
-    curves, problem = _read_curves(fn(0.1, **kwargs), 300)
-    if problem:
-        return Failure(call, "two finite arrays of shape (300,)", problem)
-    reward, optimal = curves
-    late_reward, late_optimal = reward[-100:].mean(), optimal[-100:].mean()
-    if late_optimal < 0.5 or late_reward < 0.9:
-        return Failure(
-            call,
-            "learning: over the last 100 steps an optimal action more than half of the time and "
-            "an average reward above 0.9 (Figure 2.2 shows about 75% and 1.3 there)",
-            f"{100 * late_optimal:.1f}% optimal, average reward {late_reward:.3f}",
-            hint="every run keeps its own estimates Q[run, a] and counts N[run, a], updated with "
-            "the sample average after every pull",
-        )
-    return None
-
-
-#: every property declares its call: the grader judges the same runs against its
-#: reference band (and the seeded one for reproducibility)
-RUN_TESTBED = [
-    Property(
-        "shapes and range of the two curves",
-        _testbed_shapes,
-        inputs=Inputs((0.1,), _SHAPES_KW),
-    ),
-    Property(
-        "a seed repeats a run, another seed does not",
-        _testbed_seed,
-        inputs=Inputs((0.1,), {**_SEED_KW, "seed": 3}, times=2),
-    ),
-    Property(
-        "epsilon = 1 (random play): 1/k optimal, reward about 0",
-        _testbed_random_play,
-        inputs=Inputs((1.0,), _RANDOM_KW),
-    ),
-    Property(
-        "epsilon = 0.1 learns the best arm", _testbed_learns, inputs=Inputs((0.1,), _LEARNS_KW)
-    ),
-]
-
 CASES = {
     "bandits.greedy_probability": GREEDY_PROBABILITY,
     "bandits.epsilon_greedy": EPSILON_GREEDY,
     "bandits.update_sample_average": UPDATE_SAMPLE_AVERAGE,
-    "bandits.run_testbed": RUN_TESTBED,
 }

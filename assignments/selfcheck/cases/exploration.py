@@ -6,25 +6,42 @@ import gymnasium as gym
 import numpy as np
 
 from assignments.selfcheck.compare import EXACT, Tolerance, fmt_value
-from assignments.selfcheck.spec import Expect, Failure, Fresh, Property, call_text
+from assignments.selfcheck.resets import seeded_once
+from assignments.selfcheck.spec import Cause, Expect, Failure, Fresh, Property, call_text
 
 _HINT_F = (
-    "u + k / (n + 1): the count is shifted by one, so an untried action (n = 0) gets the "
-    "bonus k instead of a division by zero"
+    "the bonus is k divided by the count plus one: the count is shifted by one, so an "
+    "untried action (n = 0) gets the bonus k instead of a division by zero"
 )
+
+
+def _unshifted(got, expected, args, kwargs) -> bool:
+    u, n, k = args
+    return n != 0 and abs(float(got) - (u + k / n)) <= 1e-9
+
+
+_UNSHIFTED = (Cause("the lecture's unshifted bonus k / n instead of k / (n + 1)", _unshifted),)
 
 EXPLORATION_FUNCTION = [
     Expect("an untried action, n = 0", args=(0.5, 0, 2.0), hint=_HINT_F),
-    Expect("tried three times", args=(1.0, 3, 2.0), hint=_HINT_F),
+    Expect("tried three times", args=(1.0, 3, 2.0), hint=_HINT_F, causes=_UNSHIFTED),
     Expect("no bonus, k = 0", args=(-1.0, 9, 0.0), hint=_HINT_F),
 ]
 
 _HINT_EXPLORE = (
-    "np.argmax(Q[s] + k / (N[s] + 1)) -- the exploration function of every action of state s; "
-    "np.argmax picks the lowest index on ties; return an int"
+    "compute the exploration function of every action of state s and return the action "
+    "where it is largest, the lowest index among ties (what np.argmax does), as an int"
 )
 _Q3 = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.2], [1.0, 2.0, 0.5]])
 _N3 = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 3.0], [4.0, 50.0, 1.0]])
+
+
+def _greedy_on_q(got, expected, args, kwargs) -> bool:
+    Q, _N, s, _k = args
+    return int(got) == int(np.argmax(np.asarray(Q)[s]))
+
+
+_NO_BONUS = (Cause("the bonus left out: the argmax of Q[s] alone", _greedy_on_q),)
 
 EXPLORE_ACTION = [
     Expect(
@@ -32,20 +49,28 @@ EXPLORE_ACTION = [
         args=(_Q3, _N3, 1, 1.0),
         tol=EXACT,
         hint=_HINT_EXPLORE,
+        causes=_NO_BONUS,
     ),
     Expect(
         "a large bonus for the rarely tried action",
         args=(_Q3, _N3, 2, 5.0),
         tol=EXACT,
         hint=_HINT_EXPLORE,
+        causes=_NO_BONUS,
     ),
     Expect("k = 0 is greedy", args=(_Q3, _N3, 2, 0.0), tol=EXACT, hint=_HINT_EXPLORE),
     Expect("all tied: the lowest index", args=(_Q3, _N3, 0, 1.0), tol=EXACT, hint=_HINT_EXPLORE),
+    Expect(
+        "three of four actions tied for the best, behind a lower one: the lowest of the tied",
+        args=(np.array([[0.0, 0.5, 0.5, 0.5]]), np.array([[0.0, 1.0, 1.0, 1.0]]), 0, 0.0),
+        tol=EXACT,
+        hint=_HINT_EXPLORE + "; a tie is never broken at random",
+    ),
 ]
 
 _HINT_EPS = (
-    "eps_start + (eps_end - eps_start) * t / decay_steps while t < decay_steps, "
-    "eps_end from then on (and when decay_steps <= 0)"
+    "a straight line from eps_start at t = 0 to eps_end at t = decay_steps, then eps_end "
+    "for ever (and at once when decay_steps <= 0)"
 )
 _SCHEDULE = (1.0, 0.1, 100)
 
@@ -67,18 +92,33 @@ def _monotone(fn):
     return None
 
 
+def _not_held(got, expected, args, kwargs) -> bool:
+    t, start, end, decay = args
+    return decay > 0 and t > decay and abs(float(got) - (start + (end - start) * t / decay)) < 1e-9
+
+
+_SCHEDULE_CAUSES = (
+    Cause("a line that goes on past decay_steps instead of stopping at eps_end", _not_held),
+)
+
 EPSILON_SCHEDULE = [
     Expect("t = 0: the start", args=(0, *_SCHEDULE), hint=_HINT_EPS),
     Expect("halfway", args=(50, *_SCHEDULE), hint=_HINT_EPS),
     Expect("t = decay_steps: the end", args=(100, *_SCHEDULE), hint=_HINT_EPS),
-    Expect("after the decay: constant", args=(250, *_SCHEDULE), hint=_HINT_EPS),
+    Expect(
+        "after the decay: constant",
+        args=(250, *_SCHEDULE),
+        hint=_HINT_EPS,
+        causes=_SCHEDULE_CAUSES,
+    ),
     Expect("decay_steps = 0: eps_end at once", args=(0, 0.5, 0.05, 0), hint=_HINT_EPS),
     Property("never increasing, constant from decay_steps on", _monotone),
 ]
 
 _HINT_UCB = (
-    "untried arms first (the lowest index with N = 0); otherwise argmax of "
-    "Q + c * sqrt(ln(t) / N), ties to the lowest index; return an int"
+    "untried arms first (the lowest index with N = 0); otherwise the arm with the largest "
+    "estimate plus c times the square root of ln t over its count, ties to the lowest "
+    "index; return an int"
 )
 
 UCB_ACTION = [
@@ -105,12 +145,20 @@ UCB_ACTION = [
         args=(np.array([0.0, 0.3]), np.array([10.0, 40.0]), 51, 1.0),
         tol=EXACT,
         hint=_HINT_UCB,
+        causes=(Cause("the square root left out of the bonus", variant="no_sqrt"),),
     ),
     Expect(
         "a tie goes to the lowest index",
         args=(np.array([0.5, 1.0, 1.0]), np.array([4.0, 4.0, 4.0]), 13, 1.0),
         tol=EXACT,
         hint=_HINT_UCB,
+    ),
+    Expect(
+        "early on, ln t itself matters (t = 4, not t - 1)",
+        args=(np.array([1.0, -2.26]), np.array([2.0, 1.0]), 4, 10.0),
+        tol=EXACT,
+        hint=_HINT_UCB,
+        causes=(Cause("ln(t - 1) where the bound has ln t", variant="log_t_minus_1"),),
     ),
     Expect(
         "a large c favours the least tried arm",
@@ -121,9 +169,20 @@ UCB_ACTION = [
 ]
 
 _HINT_QLX = (
-    "act with explore_action(Q, N, s, k); after the step N[s, a] += 1 first, then "
-    "target = r if terminated else r + gamma * max over a' of f(Q[s', a'], N[s', a']); "
-    "Q[s, a] += alpha * (target - Q[s, a]); reset with seed once, before the first episode"
+    "act with explore_action; after each step count the visit first and only then form the "
+    "target: the reward alone when the step terminated, else the reward plus gamma times "
+    "the best exploration-function value of s_next; move Q[s, a] a fraction alpha towards "
+    "it; seed the first reset only"
+)
+#: the docstring counts the visit first; counting it after the target is accepted too
+#: (by the grader's replay as well), so a result equal to that order's passes
+_QLX_ALSO = ("count_after",)
+_QLX_CAUSES = (
+    Cause(
+        "a plain target: the best Q of s_next instead of the best exploration-function "
+        "value f(Q, N) there",
+        variant="plain_target",
+    ),
 )
 _cliff = Fresh("gym.make('CliffWalking-v1')", lambda: gym.make("CliffWalking-v1"))
 _lake = Fresh(
@@ -156,6 +215,8 @@ Q_LEARNING_EXPLORATION = [
         output="Q",
         tol=Tolerance(1e-9, 1e-9),
         hint=_HINT_QLX,
+        causes=_QLX_CAUSES,
+        also=_QLX_ALSO,
     ),
     Expect(
         "FrozenLake without slipping, gamma = 0.9, 40 episodes",
@@ -164,8 +225,17 @@ Q_LEARNING_EXPLORATION = [
         output="Q",
         tol=Tolerance(1e-9, 1e-9),
         hint=_HINT_QLX,
+        causes=_QLX_CAUSES,
+        also=_QLX_ALSO,
     ),
     Property("slippery FrozenLake: one seed, one result", _same_seed),
+    seeded_once(
+        "q_learning_exploration",
+        _slippery,
+        (8,),
+        {"alpha": 0.2, "gamma": 0.95, "k": 0.5, "seed": 5},
+        8,
+    ),
 ]
 
 CASES = {

@@ -11,6 +11,7 @@ from assignments.episodes import CROSS_EPISODES
 from assignments.selfcheck.compare import Tolerance, fmt_value
 from assignments.selfcheck.messages import HINT_COPY_DICT, HINT_COPY_EPISODES
 from assignments.selfcheck.spec import (
+    Cause,
     Expect,
     Failure,
     Inputs,
@@ -50,14 +51,11 @@ _robot_r = (Named("ROBOT_P", ROBOT_P), Named("ROBOT_REWARDS", ROBOT_REWARDS))
 _random = (Named("p_random", _RANDOM_P),)
 _random_r = (Named("p_random", _RANDOM_P), Named("rewards_random", _RANDOM_REWARDS))
 
-_HINT_34 = "p(s'|s,a) forgets which reward came: sum p[s, a, s_next, i] over the reward index i"
-_HINT_35 = (
-    "r(s,a) = sum over s' and i of rewards[i] * p[s, a, s', i] "
-    "(weight every reward by its probability)"
-)
+_HINT_34 = "p(s'|s,a) forgets which reward came: add up the probabilities over the reward index"
+_HINT_35 = "r(s,a) weights every reward by its probability, over every next state and every reward"
 _HINT_36 = (
-    "divide sum_i rewards[i] p[s, a, s', i] by p(s'|s,a), only where p(s'|s,a) > 0 "
-    "(np.divide(..., out=np.zeros_like(P), where=P > 0)); leave 0 elsewhere"
+    "the expected reward of the next states that can happen, each divided by p(s'|s,a); "
+    "where p(s'|s,a) = 0 there is nothing to divide, and the result is 0 there"
 )
 
 
@@ -81,16 +79,39 @@ def _rows_sum_to_one(fn):
     return None
 
 
+def _reward_axis_kept(got, expected, args, kwargs) -> bool:
+    p = np.asarray(args[0])
+    return np.asarray(got).shape == p.shape[:2] + p.shape[3:]
+
+
+_P_CAUSES = (
+    Cause(
+        "a sum over the next states instead of over the rewards: p(s'|s,a) keeps s' and "
+        "forgets the reward",
+        _reward_axis_kept,
+    ),
+)
+
 TRANSITION_PROBS = [
-    Expect("the two-state robot", args=_robot, output="P", hint=_HINT_34),
+    Expect("the two-state robot", args=_robot, output="P", hint=_HINT_34, causes=_P_CAUSES),
     Expect(
-        "random dynamics, 4 states x 3 actions x 3 rewards", args=_random, output="P", hint=_HINT_34
+        "random dynamics, 4 states x 3 actions x 3 rewards",
+        args=_random,
+        output="P",
+        hint=_HINT_34,
+        causes=_P_CAUSES,
     ),
     Property("every row P[s, a, :] sums to 1", _rows_sum_to_one),
 ]
+_UNWEIGHTED = (
+    Cause(
+        "an unweighted mean of the rewards: every reward must be weighted by its probability",
+        variant="unweighted",
+    ),
+)
 EXPECTED_REWARD = [
-    Expect("the two-state robot", args=_robot_r, output="r", hint=_HINT_35),
-    Expect("random dynamics", args=_random_r, output="r", hint=_HINT_35),
+    Expect("the two-state robot", args=_robot_r, output="r", hint=_HINT_35, causes=_UNWEIGHTED),
+    Expect("random dynamics", args=_random_r, output="r", hint=_HINT_35, causes=_UNWEIGHTED),
 ]
 EXPECTED_REWARD_NEXT = [
     Expect(
@@ -137,8 +158,8 @@ def _pair(out):
 
 
 _HINT_MODEL = (
-    "count (s, a, s') and (s, a); T_hat[(s, a, s')] = count(s, a, s') / count(s, a); "
-    "R_hat[(s, a, s')] = the mean of the rewards seen on that transition; key both by (s, a, s')"
+    "T_hat of a transition is how often it happened over how often its (s, a) was tried; "
+    "R_hat is the mean of the rewards seen on that transition; key both by (s, a, s')"
 )
 
 
@@ -174,6 +195,12 @@ ESTIMATE_MODEL = [
         select=_pair,
         output="(T_hat, R_hat)",
         hint=_HINT_MODEL,
+        causes=(
+            Cause(
+                "R_hat as the sum of the rewards seen on a transition instead of their mean",
+                variant="reward_sum",
+            ),
+        ),
     ),
     Property("T_hat is normalised per (s, a) on the A-E episodes", _normalised),
     inputs_unchanged(
@@ -188,20 +215,73 @@ ESTIMATE_MODEL = [
 AGES = [20, 21, 21, 22, 25]
 _MANY_AGES = check_rng(11).integers(18, 31, size=1000).tolist()
 _HINT_MB = (
-    "P_hat(a) = num(a) / N for every distinct age a (collections.Counter or "
-    "np.unique(..., return_counts=True)), then sum P_hat(a) * a"
+    "first the learned distribution, how often each distinct age came up over the number of "
+    "samples, then the sum of every age times its probability"
 )
-_HINT_MF = "the sample mean: (1/N) * sum of the samples"
+_HINT_MF = "the sample mean: the sum of the samples over their number, as a float"
+
+
+def _truncated(got, expected, args, kwargs) -> bool:
+    return float(got) == float(int(expected)) != float(expected)
+
+
+_INT_CAUSES = (
+    Cause(
+        "integer arithmetic: the mean of int samples truncated to an int (a numpy int "
+        "array summed or averaged with integer division)",
+        _truncated,
+    ),
+)
+
+
+def _unique_mean(got, expected, args, kwargs) -> bool:
+    return abs(float(got) - float(np.mean(np.unique(np.asarray(args[0], dtype=float))))) < 1e-9
+
+
+def _median(got, expected, args, kwargs) -> bool:
+    return abs(float(got) - float(np.median(np.asarray(args[0], dtype=float)))) < 1e-9
+
+
+_MB_CAUSES = (
+    Cause(
+        "the mean of the distinct ages, each counted once: P_hat weights an age by how often "
+        "it came up",
+        _unique_mean,
+    ),
+)
+_MF_CAUSES = (Cause("the median, the middle sample, instead of the mean", _median),)
 
 EXPECTED_VALUE_MODEL_BASED = [
-    Expect("five ages", args=(AGES,), hint=_HINT_MB),
-    Expect("1000 ages between 18 and 30", args=(Named("ages_1000", _MANY_AGES),), hint=_HINT_MB),
+    Expect("five ages", args=(AGES,), hint=_HINT_MB, causes=_MB_CAUSES),
+    Expect(
+        "1000 ages between 18 and 30",
+        args=(Named("ages_1000", _MANY_AGES),),
+        hint=_HINT_MB,
+        causes=_MB_CAUSES,
+    ),
     Expect("a single sample", args=([30],), hint=_HINT_MB),
+    Expect(
+        "a numpy array of ints (as the notebook's survey passes them)",
+        args=(np.array([20, 21, 21, 23]),),
+        hint=_HINT_MB,
+        causes=_INT_CAUSES,
+    ),
 ]
 EXPECTED_VALUE_MODEL_FREE = [
-    Expect("five ages", args=(AGES,), hint=_HINT_MF),
-    Expect("1000 ages between 18 and 30", args=(Named("ages_1000", _MANY_AGES),), hint=_HINT_MF),
-    Expect("a numpy array", args=(np.array([1.5, 2.5, 4.0]),), hint=_HINT_MF),
+    Expect("five ages", args=(AGES,), hint=_HINT_MF, causes=_MF_CAUSES),
+    Expect(
+        "1000 ages between 18 and 30",
+        args=(Named("ages_1000", _MANY_AGES),),
+        hint=_HINT_MF,
+        causes=_MF_CAUSES,
+    ),
+    Expect("a numpy array", args=(np.array([1.5, 2.5, 4.0]),), hint=_HINT_MF, causes=_MF_CAUSES),
+    Expect(
+        "a numpy array of ints (as the notebook's survey passes them)",
+        args=(np.array([20, 21, 21, 23]),),
+        hint=_HINT_MF,
+        causes=_INT_CAUSES,
+    ),
 ]
 
 # -------------------------------------------------------------- evaluate_learned_model
@@ -249,6 +329,11 @@ EVALUATE_LEARNED_MODEL = [
         output="V",
         tol=Tolerance(1e-6, 1e-6),
         hint=_HINT_EVAL,
+        causes=(
+            Cause(
+                "a missing discount: the values of gamma = 1 for gamma = 0.9", variant="no_gamma"
+            ),
+        ),
     ),
     inputs_unchanged(
         "the model and the policy are left unchanged",

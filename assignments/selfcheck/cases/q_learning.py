@@ -8,7 +8,9 @@ import numpy as np
 import assignments  # noqa: F401 -- registers the environments
 from assignments.mdp import model_from_env
 from assignments.selfcheck.compare import EXACT, Tolerance, fmt_value
+from assignments.selfcheck.resets import seeded_once
 from assignments.selfcheck.spec import (
+    Cause,
     Expect,
     Failure,
     Fresh,
@@ -107,7 +109,10 @@ def _an_argmax(fn):
     pi = np.asarray(fn(_TIES_Q.copy()))
     if pi.shape != (3,) or not np.issubdtype(pi.dtype, np.integer):
         return Failure(
-            call, "an int array of shape (3,)", fmt_value(pi), hint="np.argmax(Q, axis=1)"
+            call,
+            "an int array of shape (3,)",
+            fmt_value(pi),
+            hint="one int action per state (row of Q)",
         )
     for s, a in enumerate(pi):
         if not 0 <= a < 3 or _TIES_Q[s, a] != _TIES_Q[s].max():
@@ -121,13 +126,24 @@ def _an_argmax(fn):
     return None
 
 
+def _over_states(got, expected, args, kwargs) -> bool:
+    return np.asarray(got).shape == np.asarray(args[0]).shape[1:]
+
+
 GREEDY_POLICY = [
     Expect(
         "a unique best action in every state",
         args=(np.array([[0.0, 1.0], [3.0, -1.0], [0.5, 0.6]]),),
         output="policy",
         tol=EXACT,
-        hint="np.argmax(Q, axis=1): one action per state (row)",
+        hint="one action per state: in every row of Q, the column of its largest value",
+        causes=(
+            Cause(
+                "the argmax taken over the states (down the columns) instead of over the "
+                "actions of each state",
+                _over_states,
+            ),
+        ),
     ),
     Property("with ties, any maximising action", _an_argmax, inputs=Inputs((_TIES_Q,))),
 ]
@@ -184,12 +200,24 @@ def _shown_step(step) -> str:
 
 
 _HINT_Q = (
-    "target = r if terminated else r + gamma * max(Q[s_next]); "
-    "Q[s, a] += alpha * (target - Q[s, a]); return Q"
+    "the target is the reward alone when the step terminated, else the reward plus gamma "
+    "times the best value of s_next; only Q[s, a] moves, a fraction alpha towards it; "
+    "return Q"
 )
 _HINT_SARSA = (
-    "target = r if terminated else r + gamma * Q[s_next, a_next] (the action actually taken "
-    "next, not the max); Q[s, a] += alpha * (target - Q[s, a]); return Q"
+    "the target is the reward alone when the step terminated, else the reward plus gamma "
+    "times the value of the action actually taken next, a_next (not the best one); only "
+    "Q[s, a] moves, a fraction alpha towards it; return Q"
+)
+_BOOTSTRAPS_TERMINAL = Cause(
+    "a target that bootstraps after a terminal step: once terminated, there is no future "
+    "value, the target is the reward alone",
+    variant="bootstraps_terminal",
+)
+_MAX_TARGET = Cause(
+    "Q-learning's target in SARSA: the best action of s_next used instead of a_next, the "
+    "one actually taken",
+    variant="max_target",
 )
 _Q_SMALL = np.array([[0.0, 0.0], [2.0, 4.0]])
 
@@ -205,6 +233,7 @@ Q_LEARNING_UPDATE = [
         args=(_Q_SMALL, 0, 0, 5.0, 1, True, 0.5, 0.9),
         output="Q",
         hint=_HINT_Q,
+        causes=(_BOOTSTRAPS_TERMINAL,),
     ),
     threaded(
         "40 recorded steps in the A-E world (CROSS_STEPS)",
@@ -216,6 +245,13 @@ Q_LEARNING_UPDATE = [
         call="Q = q_learning_update(Q, s, a, r, s_next, terminated, 0.5, 0.9) for each step",
         output="Q",
         hint=_HINT_Q,
+        causes=(
+            _BOOTSTRAPS_TERMINAL,
+            Cause(
+                "a target on the same action a in s_next instead of the best action there",
+                variant="same_action",
+            ),
+        ),
     ),
 ]
 
@@ -225,6 +261,7 @@ SARSA_UPDATE = [
         args=(_Q_SMALL, 0, 1, -1.0, 1, 0, False, 0.5, 0.9),
         output="Q",
         hint=_HINT_SARSA,
+        causes=(_MAX_TARGET,),
     ),
     Expect(
         "a step that terminates: no future value",
@@ -242,6 +279,7 @@ SARSA_UPDATE = [
         call="Q = sarsa_update(Q, s, a, r, s_next, a_next, terminated, 0.5, 0.9) for each step",
         output="Q",
         hint=_HINT_SARSA,
+        causes=(_MAX_TARGET, Cause(_BOOTSTRAPS_TERMINAL.means, variant="bootstraps_terminal")),
     ),
 ]
 
@@ -278,8 +316,8 @@ def _learner_shape_and_seed(name: str, hint: str):
                 call + ", twice",
                 "the same Q both times",
                 "different Q tables",
-                hint="make the behaviour's generator with make_rng(seed) and reset the "
-                "environment with env.reset(seed=seed) before the first episode",
+                hint="the behaviour's random numbers must come from one generator made from the "
+                "seed, and the environment's from the seeded first reset",
             )
         return None
 
@@ -306,14 +344,17 @@ def _learns_path(name: str, want: str, ok, hint: str):
 
 
 _HINT_QL = (
-    "per episode: reset, then until terminated or truncated: a = epsilon_greedy(Q[s], epsilon, "
-    "rng); step; q_learning_update(...); s = s_next"
+    "one generator from the seed for the whole run; in every episode, until a step is "
+    "terminated or truncated: choose by epsilon_greedy on the row of the current state, "
+    "step, update with q_learning_update, move on to s_next"
 )
 _HINT_SL = (
-    "choose a before the loop; in the loop: step, choose a_next = epsilon_greedy(Q[s_next], ...), "
-    "sarsa_update(... a_next ...), then s, a = s_next, a_next"
+    "choose the first action before the episode's loop; in the loop: step, choose the next "
+    "action by epsilon_greedy on the row of s_next, update with sarsa_update using that "
+    "action, then carry both the state and the chosen action over"
 )
 
+_SEED_ONCE = {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 2}
 _TWICE = Inputs(_SHAPE_SEED.args, _SHAPE_SEED.kwargs, times=2)
 
 Q_LEARNING = [
@@ -327,6 +368,7 @@ Q_LEARNING = [
         _learns_path("q_learning", "return -13 along the cliff edge", lambda G: G == -13, _HINT_QL),
         inputs=_PATH,
     ),
+    seeded_once("q_learning", _cliff, (5,), _SEED_ONCE, 5),
 ]
 #: SARSA's greedy policy is not judged by its return (the grader does not either: a
 #: correct SARSA whose ties go to the lowest index may loop at the cliff's edge); the
@@ -347,6 +389,7 @@ SARSA = [
         ),
         inputs=_PATH,
     ),
+    seeded_once("sarsa", _cliff, (5,), _SEED_ONCE, 5),
 ]
 
 CASES = {

@@ -6,8 +6,10 @@ import numpy as np
 
 import assignments  # noqa: F401 -- registers the environments
 from assignments.episodes import CROSS_EPISODES, GRID_TRIALS, TD_EXAMPLE_V0
+from assignments.selfcheck.cases.direct_evaluation import Cause, shifted
 from assignments.selfcheck.compare import Tolerance, fmt_value
 from assignments.selfcheck.messages import HINT_COPY_DICT, HINT_COPY_EPISODES
+from assignments.selfcheck.resets import seeded_once
 from assignments.selfcheck.spec import (
     Expect,
     Failure,
@@ -23,8 +25,20 @@ from assignments.selfcheck.spec import (
 # and the weight of x0 for n = 10, alpha = 0.1 by hand: no case computes those.
 
 _HINT_TD = (
-    "V(s) <- V(s) + alpha * (r + gamma * V(s') - V(s)); read missing states as 0 "
-    "(V.get(s_next, 0.0)), which also makes a terminal s' worth 0; return the dict"
+    "only V(s) moves, a fraction alpha of the way from its old value to the target, the "
+    "reward plus gamma times the value of s'; a state missing from V (a terminal one too) "
+    "is worth 0; return the dict"
+)
+_NO_GAMMA = Cause("a missing discount: the value of s' added without gamma", variant="no_gamma")
+_NO_OLD_VALUE = Cause(
+    "the old value left out: V(s) set to alpha times the target instead of moved from its old "
+    "value towards it",
+    variant="no_old_value",
+)
+_NO_ALPHA = Cause(
+    "a missing learning rate: V(s) replaced by the target instead of moved a fraction alpha "
+    "towards it",
+    variant="no_alpha",
 )
 
 _lecture_4x3 = Named("{(1,3): 0.84, (2,3): 0.92}", {(1, 3): 0.84, (2, 3): 0.92})
@@ -41,31 +55,35 @@ TD0_UPDATE = [
         args=(_lecture_4x3, (1, 3), -0.04, (2, 3), 0.5, 1.0),
         output="V",
         hint=_HINT_TD,
+        causes=(_NO_ALPHA, _NO_OLD_VALUE),
     ),
     Expect(
         "a state not yet in V counts as 0, gamma = 0.9",
         args=({"C": 2.0}, "B", -1.0, "C", 0.5, 0.9),
         output="V",
         hint=_HINT_TD,
+        causes=(_NO_GAMMA, _NO_ALPHA),
     ),
     Expect(
         "into the terminal state x (value 0)",
         args=({"D": 8.0}, "D", 10.0, "x", 0.5, 0.9),
         output="V",
         hint=_HINT_TD,
+        causes=(_NO_ALPHA, _NO_OLD_VALUE),
     ),
     Expect(
         "the lecture's (C, east, D), -2 from V(D) = 8, but with gamma = 0.9",
         args=(Named("TD_EXAMPLE_V0", TD_EXAMPLE_V0), "C", -2.0, "D", 0.5, 0.9),
         output="V",
         hint=_HINT_TD,
+        causes=(_NO_GAMMA, _NO_ALPHA),
     ),
 ]
 
 # ---------------------------------------------------------------------- td0_evaluate
 _HINT_EVAL = (
-    "start from a copy of V0 (or {}), then apply td0_update to every step (s, a, r, s') of "
-    "every episode, in order"
+    "start from a copy of V0 (or an empty dict) and apply td0_update to every step of every "
+    "episode, in the order they happened, keeping what it returns"
 )
 
 
@@ -107,11 +125,19 @@ _quiet_cross = Fresh.gym("rlcourse/Cross-v0", noise=0.0)
 #: Cross states A B C D E x: B east, C east, E north (A and D exit whatever the action).
 CROSS_POLICY_ARRAY = np.array([_N, _E, _E, _N, _N, _N])
 _HINT_ONLINE = (
-    "env.reset(seed=seed) once before the first episode and env.reset() before the others; "
-    "act with policy[s]; after each step V[s] += alpha * (target - V[s]) with target = r when "
-    "the step terminated, else r + gamma * V[s_next]; a truncated episode just stops"
+    "seed the first reset only; act with the policy's action of the current state; after "
+    "each step move V[s] a fraction alpha towards the target, the reward alone when the step "
+    "terminated, else the reward plus gamma times V[s_next]; a truncated episode just stops"
 )
 
+
+_ONLINE_CAUSES = (
+    Cause(
+        "a target that bootstraps on V(s), the state just left, instead of V(s'), the state "
+        "reached",
+        variant="bootstraps_from_s",
+    ),
+)
 
 _SAME_SEED = Inputs(
     (_noisy_4x3, Named("TOP_PATH_POLICY", TOP_PATH_POLICY), 30),
@@ -141,6 +167,7 @@ TD0_ONLINE = [
         output="V",
         tol=Tolerance(1e-9, 1e-9),
         hint=_HINT_ONLINE,
+        causes=_ONLINE_CAUSES,
     ),
     Expect(
         "the A-E world without noise (starts in B or E), 8 episodes",
@@ -149,6 +176,7 @@ TD0_ONLINE = [
         output="V",
         tol=Tolerance(1e-9, 1e-9),
         hint=_HINT_ONLINE,
+        causes=_ONLINE_CAUSES,
     ),
     Expect(
         "a policy that bumps into the wall forever: episodes end by the time limit",
@@ -160,10 +188,27 @@ TD0_ONLINE = [
         "target still bootstraps: r + gamma * V[s_next]",
     ),
     Property("one seed, one result (the noisy 4x3 world)", _online_same_seed, inputs=_SAME_SEED),
+    seeded_once(
+        "td0_online",
+        _noisy_4x3,
+        (Named("TOP_PATH_POLICY", TOP_PATH_POLICY), 6),
+        {"alpha": 0.1, "gamma": 1.0, "seed": 4},
+        6,
+    ),
 ]
 
 # ----------------------------------------------------------------------------- EMA
-_HINT_EMA = "m = x0; for each x: m = (1 - alpha) * m + alpha * x, and record m (one value per x)"
+_HINT_EMA = (
+    "start from x0; each sample moves the average a fraction alpha towards it, and the "
+    "average after each sample is recorded (one value per sample, none for x0 itself)"
+)
+_EMA_CAUSES = (
+    Cause(
+        "a list shifted by one: the average before each sample recorded, not after it",
+        shifted,
+    ),
+    Cause("alpha and 1 - alpha swapped: alpha is the weight of the NEW sample", variant="swapped"),
+)
 
 
 def _weights_sum_to_one(fn):
@@ -198,21 +243,39 @@ _HINT_WEIGHTS = (
 )
 
 EMA = [
-    Expect("xs = 1, 2, 3, 4 with alpha = 0.5", args=([1.0, 2.0, 3.0, 4.0], 0.5), hint=_HINT_EMA),
     Expect(
-        "starting from x0 = 10", args=([0.0, 0.0, 6.0], 0.25), kwargs={"x0": 10.0}, hint=_HINT_EMA
+        "xs = 1, 2, 3, 4 with alpha = 0.5",
+        args=([1.0, 2.0, 3.0, 4.0], 0.5),
+        hint=_HINT_EMA,
+        causes=_EMA_CAUSES,
+    ),
+    Expect(
+        "starting from x0 = 10",
+        args=([0.0, 0.0, 6.0], 0.25),
+        kwargs={"x0": 10.0},
+        hint=_HINT_EMA,
+        causes=_EMA_CAUSES,
     ),
     Expect(
         "alpha = 1 forgets everything but the last sample",
         args=([3.0, -1.0, 2.0], 1.0),
         hint=_HINT_EMA,
+        causes=_EMA_CAUSES,
     ),
     Expect("no samples", args=([], 0.3), hint="one value per sample: none"),
 ]
+
+
+def _without_x0(got, expected, args, kwargs) -> bool:
+    return np.asarray(got).shape == (args[0],)
+
+
+_WEIGHT_CAUSES = (Cause("x0's weight left out: n + 1 weights, the last one for x0", _without_x0),)
+
 EMA_WEIGHTS = [
-    Expect("n = 3, alpha = 0.5", args=(3, 0.5), hint=_HINT_WEIGHTS),
-    Expect("n = 0: only x0", args=(0, 0.3), hint=_HINT_WEIGHTS),
-    Expect("alpha = 1", args=(4, 1.0), hint=_HINT_WEIGHTS),
+    Expect("n = 3, alpha = 0.5", args=(3, 0.5), hint=_HINT_WEIGHTS, causes=_WEIGHT_CAUSES),
+    Expect("n = 0: only x0", args=(0, 0.3), hint=_HINT_WEIGHTS, causes=_WEIGHT_CAUSES),
+    Expect("alpha = 1", args=(4, 1.0), hint=_HINT_WEIGHTS, causes=_WEIGHT_CAUSES),
     Property(
         "n = 10, alpha = 0.1: the weights sum to 1 and decay geometrically", _weights_sum_to_one
     ),
