@@ -44,6 +44,7 @@ from typing import Any
 
 from assignments.questions import NOTEBOOKS, QUESTIONS, TOPICS, Question, questions_for
 from assignments.selfcheck import messages as msg
+from assignments.selfcheck.answers import check_answer
 from assignments.selfcheck.callees import graded_callees
 from assignments.selfcheck.cases import CASES
 from assignments.selfcheck.data import load_answer_digests, load_expected
@@ -53,7 +54,6 @@ from assignments.selfcheck.runner import (
     MISSING,
     NOT_ATTEMPTED,
     QuestionResult,
-    check_answer,
     run_question,
 )
 

@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 
 from assignments.selfcheck import messages as msg
+from assignments.selfcheck.formatting import fmt_value
+from assignments.selfcheck.marked import render
 
 __all__ = ["Difference", "Tolerance", "compare", "fmt_value"]
 
@@ -47,38 +49,6 @@ class Difference:
     key: tuple | None = ()
     #: every differing entry's key path (set by :func:`compare` on the first difference)
     keys: tuple = ()
-
-
-def fmt_value(x: Any, limit: int = 160) -> str:
-    """A short, readable rendering of a value (numbers with up to 6 significant digits)."""
-    text = _fmt(x)
-    return text if len(text) <= limit else text[: limit - 5] + " ...]"
-
-
-def _fmt(x: Any) -> str:
-    if isinstance(x, bool | np.bool_):
-        return repr(bool(x))
-    if isinstance(x, Integral):
-        return str(int(x))
-    if isinstance(x, Real):
-        return _fmt_float(float(x))
-    if isinstance(x, np.ndarray):
-        with np.printoptions(precision=4, suppress=True, threshold=40, edgeitems=3):
-            text = np.array2string(x, separator=", ", max_line_width=10_000)
-        return f"array({' '.join(text.split())})"
-    if isinstance(x, Mapping):
-        return "{" + ", ".join(f"{k!r}: {_fmt(v)}" for k, v in x.items()) + "}"
-    if isinstance(x, tuple):
-        inner = ", ".join(_fmt(v) for v in x)
-        return f"({inner},)" if len(x) == 1 else f"({inner})"
-    if isinstance(x, list):
-        return "[" + ", ".join(_fmt(v) for v in x) + "]"
-    return repr(x)
-
-
-def _fmt_float(x: float) -> str:
-    text = f"{x:.6g}"
-    return text + ".0" if text.lstrip("-").isdigit() else text
 
 
 def _type_name(x: Any) -> str:
@@ -137,8 +107,6 @@ def compare(
         tol: tolerance for floating-point numbers.
         path: how to name the value in messages (``"V"``, ``"Q"``, ``"result"``).
     """
-    from assignments.selfcheck.marked import render
-
     diffs = list(_walk(expected, got, tol, path, ()))
     if not diffs:
         return None

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from assignments.selfcheck.formatting import fmt_value
+
 __all__ = ["MARK", "MAX_ROWS", "render"]
 
 #: how a differing entry is written
@@ -39,8 +41,6 @@ MARKED_LEGEND = "the entries marked >like this< differ"
 
 
 def _leaf(x: Any) -> str:
-    from assignments.selfcheck.compare import fmt_value
-
     if isinstance(x, bool | np.bool_ | Integral | Real | str):
         return fmt_value(x)
     return fmt_value(x, 80)
@@ -106,8 +106,6 @@ def _render_array(value: np.ndarray, keys: set[tuple], prefix: tuple, mark: bool
     if value.ndim == 1:
         return "array(" + _flat(value, keys, prefix, mark) + ")"
     if value.ndim != 2:
-        from assignments.selfcheck.compare import fmt_value
-
         return fmt_value(value)
     bad_rows = sorted(
         {k[len(prefix)] for k in keys if len(k) > len(prefix) and k[: len(prefix)] == prefix}

@@ -21,21 +21,16 @@ from assignments.selfcheck.spec import Failure, Fresh, Property, call_text, mate
 
 __all__ = ["ResetLog", "seeded_once"]
 
-EXPECTED = "env.reset(seed={seed}) before episode 1 and env.reset() before the others"
-GOT_RESEEDED = "episode {i} also began with env.reset(seed={seed!r})"
-GOT_UNSEEDED = "episode 1 began with env.reset({shown})"
+EXPECTED = "env.reset(seed={seed}) in the first reset and env.reset() in every later one"
+GOT_RESEEDED = "reset number {i} also passed seed={seed!r}"
+GOT_UNSEEDED = "the first reset was env.reset({shown})"
 GOT_NO_RESET = "no env.reset() at all"
-GOT_COUNT = "{resets} resets for {n} episodes"
 CAUSE_RESEEDED = CAUSE.format(
     means="a reseed every episode: each episode then replays the first one's random draws "
     "(the same slips, the same starts), so the agent sees one episode's luck over and over"
 )
 CAUSE_UNSEEDED = CAUSE.format(
     means="the environment not seeded with the seed argument, so a seed repeats nothing"
-)
-CAUSE_COUNT = CAUSE.format(
-    means="an episode loop that does not reset once per episode (an episode ends when a step "
-    "is terminated or truncated)"
 )
 HINT = (
     "seed the environment in the reset of the first episode only, with the seed argument; "
@@ -64,7 +59,8 @@ def seeded_once(
     hint: str = HINT,
 ) -> Property:
     """A property: ``name(env, *args, **kwargs)``, asked for ``n_episodes`` episodes,
-    seeds the first reset only (with ``kwargs["seed"]``) and resets once per episode."""
+    seeds the first reset only (with ``kwargs["seed"]``); how many resets it makes is
+    its own business (a reset before the loop and one per episode is fine)."""
     seed = kwargs["seed"]
 
     def run(fn):
@@ -83,9 +79,6 @@ def seeded_once(
         if again:
             got = GOT_RESEEDED.format(i=again[0], seed=seeds[again[0] - 1])
             return Failure(call, expected, got, hint=hint, cause=CAUSE_RESEEDED)
-        if len(seeds) != n_episodes:
-            got = GOT_COUNT.format(resets=len(seeds), n=n_episodes)
-            return Failure(call, f"{n_episodes} resets", got, hint=hint, cause=CAUSE_COUNT)
         return None
 
     return Property("the environment is seeded once, before the first episode", run)

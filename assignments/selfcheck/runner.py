@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import linecache
-import math
 import random
 import signal
 import threading
@@ -24,7 +23,6 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -375,55 +373,3 @@ def run_question(
     status = PASSED if passed == len(cases) else FAILED
     failing = [r for r in results if not r.ok]
     return QuestionResult(question.id, status, detail, failing, seconds)
-
-
-def check_answer(
-    question: Question, namespace: Mapping[str, Any], digests: frozenset[str] | None = None
-) -> QuestionResult:
-    """A numeric answer: a finite int or float, and, when the answer's digests are known
-    (:mod:`assignments.selfcheck.answers`), whether it lies within the grader's
-    tolerance of the grader's value, without that value being stored anywhere."""
-    from assignments.selfcheck.answers import DECIMALS, TOLERANCE, digest
-
-    name = question.name
-    if name not in namespace:
-        return QuestionResult(
-            question.id,
-            MISSING,
-            msg.DETAIL_MISSING.format(what="variable", name=name, suggestion=""),
-        )
-    value = namespace[name]
-    if value is None:
-        return QuestionResult(question.id, NOT_ATTEMPTED, msg.DETAIL_ANSWER_NONE.format(name=name))
-    problem = None
-    if isinstance(value, bool) or not isinstance(value, Real):
-        problem = msg.ANSWER_NOT_A_NUMBER.format(name=name, value=value, type=type(value).__name__)
-    elif not math.isfinite(float(value)):
-        problem = msg.ANSWER_NOT_FINITE.format(name=name, value=value)
-    if problem:
-        failure = Failure(
-            f"{name} = {value!r}",
-            "a finite number",
-            repr(value),
-            problem,
-            msg.ANSWER_HINT.format(name=name),
-        )
-        return QuestionResult(
-            question.id, FAILED, "", [CaseResult("the form of the answer", failure)]
-        )
-    shown = fmt_value(value)
-    if not digests:
-        return QuestionResult(
-            question.id, FORM_OK, msg.DETAIL_FORM_OK.format(name=name, value=shown)
-        )
-    if digest(question.id, float(value)) in digests:
-        detail = msg.DETAIL_ANSWER_RIGHT.format(name=name, value=shown, tol=TOLERANCE)
-        return QuestionResult(question.id, PASSED, detail)
-    failure = Failure(
-        f"{name} = {shown}",
-        msg.ANSWER_EXPECTED.format(tol=TOLERANCE),
-        shown,
-        msg.ANSWER_WRONG.format(name=name, tol=TOLERANCE, decimals=DECIMALS),
-        msg.ANSWER_WRONG_HINT,
-    )
-    return QuestionResult(question.id, FAILED, "", [CaseResult("the value of the answer", failure)])

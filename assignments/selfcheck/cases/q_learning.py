@@ -108,12 +108,7 @@ def _an_argmax(fn):
     call = call_text("greedy_policy", (_TIES_Q,))
     pi = np.asarray(fn(_TIES_Q.copy()))
     if pi.shape != (3,) or not np.issubdtype(pi.dtype, np.integer):
-        return Failure(
-            call,
-            "an int array of shape (3,)",
-            fmt_value(pi),
-            hint="one int action per state (row of Q)",
-        )
+        return Failure(call, "an int array of shape (3,)", fmt_value(pi), hint="an int per row")
     for s, a in enumerate(pi):
         if not 0 <= a < 3 or _TIES_Q[s, a] != _TIES_Q[s].max():
             return Failure(
@@ -173,14 +168,10 @@ _Q0 = np.round(check_rng(22).normal(size=(6, 4)), 2)
 _Q0[5] = 0.0  # the terminal state
 
 
-def _returned(out, Q):
+def _read_q(out):
     if out is None:
         raise TypeError("your function returned None; return Q")
     return np.asarray(out, dtype=float)
-
-
-def _read_q(out):
-    return _returned(out, None)
 
 
 def _sarsa_items():
