@@ -16,7 +16,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import linecache
-import math
 import random
 import signal
 import threading
@@ -24,7 +23,6 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -38,12 +36,13 @@ from assignments.selfcheck.spec import Cause, Expect, Failure, Property, Replay,
 
 __all__ = ["CaseResult", "QuestionResult", "run_question", "protected_random_state"]
 
-PASSED, FAILED, NOT_ATTEMPTED, MISSING, FORM_OK = (
+PASSED, FAILED, NOT_ATTEMPTED, MISSING, FORM_OK, BLOCKED = (
     "passed",
     "failed",
     "not attempted",
     "missing",
     "form ok",
+    "blocked",  # it calls a graded function that fails its own checks
 )
 
 _PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
@@ -88,8 +87,8 @@ class CaseResult:
         for template, name, text in fields:
             if text:
                 out.extend(_laid_out(template, name, text))
-        if _has_marks(f.got):
-            out.append(msg.CASE_LEGEND.format(legend=MARKED_LEGEND))
+            if name == "got" and _has_marks(text):
+                out.append(msg.CASE_LEGEND.format(legend=MARKED_LEGEND))
         return out
 
 
@@ -127,6 +126,7 @@ class QuestionResult:
             NOT_ATTEMPTED: msg.NOT_ATTEMPTED,
             MISSING: msg.MISSING,
             FORM_OK: msg.FORM_OK,
+            BLOCKED: msg.BLOCKED,
         }[self.status]
         dots = "." * max(3, msg.LINE_WIDTH - len(self.qid))
         head = msg.LINE.format(qid=self.qid, dots=dots, status=label, detail=self.detail)
@@ -232,6 +232,10 @@ def _run_expect(
     diff = compare(expected, selected, case.tol, case.output)
     if diff is None:
         return None
+    for other in case.also:  # another correct version's result, accepted as the grader does
+        stored = store.get(f"{qid}::{case.name}::{other}")
+        if stored is not None and compare(stored, selected, case.tol) is None:
+            return None
     hint = (case.diagnose(selected) if case.diagnose else None) or case.hint
     for other, mistake in case.mistakes:
         if compare(store[f"{qid}::{other}"], selected, case.tol) is None:
@@ -369,36 +373,3 @@ def run_question(
     status = PASSED if passed == len(cases) else FAILED
     failing = [r for r in results if not r.ok]
     return QuestionResult(question.id, status, detail, failing, seconds)
-
-
-def check_answer(question: Question, namespace: Mapping[str, Any]) -> QuestionResult:
-    """Only the form of a numeric answer: a finite int or float (the value is the grader's)."""
-    name = question.name
-    if name not in namespace:
-        return QuestionResult(
-            question.id,
-            MISSING,
-            msg.DETAIL_MISSING.format(what="variable", name=name, suggestion=""),
-        )
-    value = namespace[name]
-    if value is None:
-        return QuestionResult(question.id, NOT_ATTEMPTED, msg.DETAIL_ANSWER_NONE.format(name=name))
-    problem = None
-    if isinstance(value, bool) or not isinstance(value, Real):
-        problem = msg.ANSWER_NOT_A_NUMBER.format(name=name, value=value, type=type(value).__name__)
-    elif not math.isfinite(float(value)):
-        problem = msg.ANSWER_NOT_FINITE.format(name=name, value=value)
-    if problem:
-        failure = Failure(
-            f"{name} = {value!r}",
-            "a finite number",
-            repr(value),
-            problem,
-            msg.ANSWER_HINT.format(name=name),
-        )
-        return QuestionResult(
-            question.id, FAILED, "", [CaseResult("the form of the answer", failure)]
-        )
-    return QuestionResult(
-        question.id, FORM_OK, msg.DETAIL_FORM_OK.format(name=name, value=fmt_value(value))
-    )
