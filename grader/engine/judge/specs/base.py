@@ -253,6 +253,32 @@ def unchanged_judge(
     return judge
 
 
+MSG_NOT_IN_PLACE = (
+    "the table passed in was not updated: the docstring asks for the update in place "
+    "(Q[s, a] += ...), and callers rely on it"
+)
+REASON_NOT_IN_PLACE = "did not update its input in place"
+HINT_IN_PLACE = "change Q itself (Q[s, a] += ...) instead of a copy, then return it"
+
+
+def in_place_judge(compare: Callable[[Any, Any], check.Verdict]) -> Judge:
+    """The returned value, and the first argument as the call left it, must both be the
+    expected table: "in place; returns Q" (``call(..., check_unchanged=True)``)."""
+
+    def judge(outcome: Outcome, expected: Any) -> check.Verdict:
+        if not outcome.ok:
+            return check.raised(outcome.error or {})
+        v = compare(outcome.value, expected)
+        after = outcome.extra.get("args_after") if isinstance(outcome.extra, dict) else None
+        if isinstance(after, list) and after and compare(after[0], expected).passed:
+            return v
+        m = check.fail(MSG_NOT_IN_PLACE, REASON_NOT_IN_PLACE, hint=HINT_IN_PLACE)
+        v.label, m.label = "result", "in place"
+        return check.combine([(1.0, v), (1.0, m)])
+
+    return judge
+
+
 # --------------------------------------------------------------------------- specs
 @dataclass
 class Spec:

@@ -41,6 +41,16 @@ def random_dynamics(rng: np.random.Generator, S: int, A: int, K: int):
     return p, np.round(rng.normal(size=K) * 3, 2)
 
 
+def random_mdp(rng: np.random.Generator, S: int, A: int):
+    p, rewards = random_dynamics(rng, S, A, 3)
+    P = p.sum(axis=-1)
+    weighted = np.einsum("uvwi,i->uvw", p, rewards)
+    R = np.divide(weighted, P, out=np.zeros_like(P), where=P > 0)
+    P[-1] = 0.0  # the last state is terminal
+    R[-1] = 0.0
+    return P, R
+
+
 def _dynamics_cases(qid: str, variant: int, with_rewards: bool, name: str) -> list[Case]:
     judge = vj(lambda g, w: check.close_array(g, w, name=name, **ARRAY_TOL))
     # the lecture-style public example: 2 states, 2 actions, rewards (-1, +10)

@@ -32,26 +32,17 @@ from grader.engine.judge.specs.base import (
     gate_case,
     hidden_rng,
     hidden_seed,
+    in_place_judge,
     sequence,
 )
 from grader.engine.judge.specs.base import value_judge as vj
-from grader.engine.judge.specs.model_based import random_dynamics
+from grader.engine.judge.specs.model_based import random_mdp
 from grader.engine.judge.specs.public import grader_arg, selfcheck_public
 
 VI_TOL = {"rtol": 1e-5, "atol": 1e-5}
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
 #: how far below the optimum the greedy policy's start value may be
 OPTIMAL_SLACK = {"CliffWalking-v1": 1e-6}
-
-
-def random_mdp(rng: np.random.Generator, S: int, A: int):
-    p, rewards = random_dynamics(rng, S, A, 3)
-    P = p.sum(axis=-1)
-    weighted = np.einsum("uvwi,i->uvw", p, rewards)
-    R = np.divide(weighted, P, out=np.zeros_like(P), where=P > 0)
-    P[-1] = 0.0  # the last state is terminal
-    R[-1] = 0.0
-    return P, R
 
 
 def _q_value_iteration(variant: int) -> list[Case]:
@@ -227,6 +218,10 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
                 hidden_label=f"30 random transitions on a {S}x{A} table, gamma = {gamma}",
             )
         )
+        # "in place": the table passed in is the one updated (a caller relies on it)
+        one = call(Q0, *steps_of(trans[:1], alpha, gamma)[0], check_unchanged=True)
+        same_q = in_place_judge(lambda g, w: check.close_array(g, w, name="Q", **EXACT))
+        cases.append(Case("hidden", one, same_q, hidden_label=f"one update of a {S}x{A} table"))
     return cases
 
 
