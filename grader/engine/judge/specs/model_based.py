@@ -157,7 +157,8 @@ def _sample_cases(qid: str, variant: int) -> list[Case]:
     rng = hidden_rng(qid, variant)
     for n in (1, 7, 40):
         samples = [int(v) for v in rng.integers(18, 30, size=n)]
-        cases.append(Case("hidden", call(samples), judge, hidden_label=f"{n} samples"))
+        label = f"{n} sample" + ("s" if n != 1 else "")
+        cases.append(Case("hidden", call(samples), judge, hidden_label=label))
     cases.append(
         Case(
             "hidden",

@@ -41,7 +41,7 @@ STATED: dict[str, dict[str, str]] = {
         "Leave the episodes passed in": "the episodes are left unchanged",
     },
     "model_based.expected_value_model_based": {"at least one": "a single sample"},
-    "model_based.expected_value_model_free": {"at least one": "1 samples"},
+    "model_based.expected_value_model_free": {"at least one": "1 sample"},
     "model_based.evaluate_learned_model": {
         'the\nterminal "x") keeps value 0': "a learned corridor model, gamma = 1",
         "Leave T_hat, R_hat and policy unchanged": "the model and the policy are left unchanged",

@@ -261,7 +261,7 @@ def _ema(variant: int) -> list[Case]:
                 "hidden",
                 call(xs, alpha, float(np.round(rng.normal(), 2))),
                 judge,
-                hidden_label=f"{n} samples, alpha = {alpha}, some x0",
+                hidden_label=f"{n} sample{'s' if n != 1 else ''}, alpha = {alpha}, some x0",
             )
         )
     return cases
