@@ -4,6 +4,7 @@ callee; a wrong caller beside the same wrong callee still loses points (the atta
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from conftest import grade_cli, notebook, write_class
 from fixtures.variants import MISTAKES
@@ -208,3 +209,27 @@ def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):
         got["direct_evaluation.mc_evaluate_q"]["points"]
         == get_question("direct_evaluation.mc_evaluate_q").points
     )
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        np.array([0.5, -1.25, 3.0]),
+        np.array([np.nan, 1.0]),
+        np.array([1, 2], dtype=np.int64),
+        np.zeros((2, 2)),
+        2.5,
+        float("inf"),
+        7,
+        True,
+        "east",
+        None,
+        np.float64(0.1),
+        np.random.default_rng(0),
+    ],
+)
+def test_the_watchs_fast_encoding_is_the_encoders(value):
+    from grader.engine.worker.encoding import encode
+    from grader.engine.worker.plans import _light
+
+    assert _light(value, {}) == encode(value)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import traceback
 
-from .encoding import _ISFINITE, _JSON_DUMPS, DEFAULT_LIMITS, ValueTooLarge, encode
+from .encoding import _ISFINITE, DEFAULT_LIMITS, ValueTooLarge, encode
 
 
 def decode_arg(x, ctx: _Context):
@@ -205,7 +205,7 @@ def _run_call(fn, plan, ctx, lim, extra, namespace=None):
 #: at most this many calls of a watched function are recorded per case, and this many
 #: characters of them in all (a case's frame stays far below the frame limit)
 WATCH_CALLS = 30_000
-WATCH_CHARS = 3_000_000
+WATCH_CHARS = 2_500_000
 
 
 class _Watch:
@@ -237,7 +237,7 @@ class _Watch:
             record = None
             if not self.full:
                 try:
-                    record = [encode(list(args), lim), encode(kwargs, lim)]
+                    record = [[_light(a, lim) for a in args], encode(kwargs, lim) if kwargs else {}]
                 except ValueTooLarge:
                     self.full = True
             try:
@@ -248,7 +248,7 @@ class _Watch:
                 raise
             if record is not None:
                 try:
-                    self._add(log, [*record, encode(result, lim), None])
+                    self._add(log, [*record, _light(result, lim), None])
                 except ValueTooLarge:
                     self.full = True
             return result
@@ -259,7 +259,7 @@ class _Watch:
         return watched
 
     def _add(self, log, record) -> None:
-        size = len(_JSON_DUMPS(record))
+        size = _size(record)
         if len(log) >= WATCH_CALLS or self.chars + size > WATCH_CHARS:
             self.full = True
             return
@@ -273,6 +273,37 @@ class _Watch:
         if not self.saved:
             return None
         return {"log": self.log, "complete": not self.full}
+
+
+_NUMBER_TYPES = (int, float)
+
+
+def _light(x, lim):
+    """:func:`encode`'s result, faster for what a callee is called with most (a row of
+    floats, a number, a generator): a run of Q-learning calls epsilon_greedy every step."""
+    import numpy as np
+
+    t = type(x)
+    if t is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.size <= 64:
+        values = x.tolist()
+        if all(_ISFINITE(v) for v in values):
+            return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}
+    elif (t is float and _ISFINITE(x)) or t is int or t is str or x is None:
+        return x
+    elif t is np.random.Generator:
+        return {"__wrongtype__": "Generator"}
+    return encode(x, lim)
+
+
+def _size(x) -> int:
+    """About how many characters ``x`` takes as JSON (cheap: the record's budget)."""
+    if isinstance(x, list):
+        return 2 + sum(_size(v) for v in x)
+    if isinstance(x, dict):
+        return 2 + sum(len(str(k)) + 3 + _size(v) for k, v in x.items())
+    if isinstance(x, str):
+        return len(x) + 2
+    return 20
 
 
 def _run_sequence(fn, plan, ctx, lim):
