@@ -110,3 +110,18 @@ def test_a_key_error_hint_fits_what_was_looked_up(line, hint):
 def test_an_exact_comparison_does_not_speak_of_a_tolerance():
     v = check.exact_int(2, 1, where="action")
     assert not v.passed and "tolerance" not in v.reason and v.reason == check.REASON_EXACT
+
+
+def test_a_selected_public_case_shows_what_the_function_returned():
+    import assignments
+    from grader.engine.judge.specs.base import Outcome
+    from solutions.model_based import estimate_model
+
+    spec = get_spec("model_based.estimate_model")
+    case, expected = spec.cases()[0], spec.expected()[0]
+    T, R = estimate_model(assignments.CROSS_EPISODES)
+    wrong = ({k: v * 0.5 for k, v in T.items()}, R)  # what a student returned
+    v = case.judge(Outcome(True, wrong, {"args_after": case.plan["args"]}), expected)
+    assert not v.passed and v.got == check.fmt(wrong)
+    right = case.judge(Outcome(True, (T, R), {}), expected)
+    assert right.passed
