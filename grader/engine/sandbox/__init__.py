@@ -22,9 +22,10 @@ Isolation levels, strongest first (the level used is recorded in the gradebook):
 ``uid``
     No namespaces (e.g. inside Gradescope's container), but root: the worker runs
     as an unprivileged uid in a private 0700 directory (with a private
-    ``hidepid`` ``/proc`` where a mount namespace can be had).  It can read what file
-    permissions let any user read, so the grader's files must not be world
-    readable (``gradescope`` sets that up).
+    ``hidepid`` ``/proc``, private temporary folders and IPC where a mount namespace
+    can be had; a run refuses to start if the uid could read the grader's files).
+    It can read what file permissions let any user read, so the grader's files
+    must not be world readable (``gradescope`` sets that up).
 ``process``
     Neither: a plain subprocess with the limits below, a clean environment, a
     private working directory and an explicit ``sys.path`` without the grader's

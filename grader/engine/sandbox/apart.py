@@ -6,10 +6,11 @@ plan, and the worker that holds them (``H``) reports nothing but values; the two
 calls of a gate run one in each, so no memo inside one process passes a gate.  The
 two share nothing writable: at the ``namespace`` level each has its own root,
 ``/tmp``, ``/dev/shm`` and working directory (tmpfs in its own mount namespace) and
-its own uid, and they run at the same time; at the ``uid`` level they share the
-machine's ``/tmp``, so they run one after the other as the same uid, with its files
-swept in between (:meth:`Sandbox._kill`); at the ``process`` level (no isolation
-claimed) they run at the same time.  Two workers running at the same time could
+its own uid, and they run at the same time; at the ``uid`` level they run one after
+the other as the same uid, each with private ``/tmp``, ``/var/tmp``, ``/dev/shm`` and
+``/run/lock`` where a mount namespace can be had (:func:`.jail.uid_command`), the uid's
+files in the machine's swept in between (:meth:`Sandbox._kill`); at the ``process``
+level (no isolation claimed) they run at the same time.  Two workers running at the same time could
 still talk through what the machine shares: file locks and watches on the read-only
 binds are refused by the seccomp filter, but the load they put on the CPUs and on
 memory, seen in their own speed and in ``/proc``'s global counters, is a slow
