@@ -98,7 +98,7 @@ def _grade_guarded(sub: Submission, qids: list[str], key: str, out: str) -> dict
         grade.isolation = _CONFIG["level"]
         with guard.cpu_budget():
             report.write_feedback(Path(out), grade)
-    except Exception as exc:  # noqa: BLE001 -- ours, whatever it is: this student only
+    except guard.GUARDED as exc:  # ours, whatever it is: this student only
         close_sandbox()  # whatever state it was left in: the next student gets a fresh one
         guard.log_failure(out, sub.student, sub.source, "the submission", exc)
         grade = canary.grader_error_grade(sub, qids, key, guard.describe(exc, "the submission"))

@@ -28,6 +28,7 @@ import threading
 import time
 import traceback
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 #: the grader's own CPU seconds for one student (a correct one takes about 2)
@@ -57,12 +58,33 @@ MSG_REPRODUCE = (
 MAX_MESSAGE = 300
 
 
-class BudgetExceeded(Exception):
-    """The grader spent more than its budget of CPU time on one student."""
+class BudgetExceeded(BaseException):
+    """The grader spent more than a budget of its CPU time (``budget``: which one).
 
-    def __init__(self, seconds: float):
+    Not an :class:`Exception`: the judge's own ``except Exception`` (a value no
+    comparator foresaw fails its case) must never take a budget running out for a
+    failing case; only the budget's owners catch it (:data:`GUARDED`)."""
+
+    def __init__(self, seconds: float, budget: Budget | None = None):
         super().__init__(f"more than {seconds:g} s of the grader's CPU time")
-        self.seconds = seconds
+        self.seconds, self.budget = seconds, budget
+
+
+#: what a guard catches: any failure of ours, and a budget of ours running out
+GUARDED = (Exception, BudgetExceeded)
+
+
+@dataclass(eq=False)
+class Budget:
+    """One :func:`cpu_budget` in force: its seconds and the process CPU time it ends at."""
+
+    seconds: float
+    ends_at: float
+
+
+#: the budgets in force in this process, outermost first (they nest: a question's
+#: judging inside its notebook's), all kept by the one ITIMER_PROF
+_ACTIVE: list[Budget] = []
 
 
 def stage_of(exc: BaseException) -> str:
@@ -124,23 +146,42 @@ def log_failure(out: str | os.PathLike, student: str, source: str, what: str, ex
 
 
 @contextlib.contextmanager
-def cpu_budget(seconds: float | None = None) -> Iterator[None]:
+def cpu_budget(seconds: float | None = None) -> Iterator[Budget | None]:
     """Raise :class:`BudgetExceeded` inside the block once this process has spent
     ``seconds`` (default :data:`CPU_SECONDS`) of CPU time in it (``ITIMER_PROF``;
-    main thread only, elsewhere a no-op).  The timer and the previous handler come
-    back afterwards."""
+    main thread only, elsewhere a no-op yielding ``None``).  Budgets nest: the one
+    that runs out first raises, carrying itself as ``budget`` (so a handler of an
+    inner budget lets an outer one's pass); the timer and the previous handler
+    come back afterwards."""
     seconds = CPU_SECONDS if seconds is None else seconds
     if threading.current_thread() is not threading.main_thread() or seconds <= 0:
-        yield
+        yield None
         return
-
-    def expired(signum: int, frame: object) -> None:
-        raise BudgetExceeded(seconds)
-
-    previous = signal.signal(signal.SIGPROF, expired)
-    signal.setitimer(signal.ITIMER_PROF, seconds)
+    budget = Budget(seconds, time.process_time() + seconds)
+    previous = signal.signal(signal.SIGPROF, _expired) if not _ACTIVE else None
+    _ACTIVE.append(budget)
+    _arm()
     try:
-        yield
+        yield budget
     finally:
-        signal.setitimer(signal.ITIMER_PROF, 0)
-        signal.signal(signal.SIGPROF, previous)
+        _ACTIVE.remove(budget)
+        if _ACTIVE:
+            _arm()
+        else:
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.signal(signal.SIGPROF, signal.SIG_DFL if previous is None else previous)
+
+
+def _arm() -> None:
+    """The timer set for the budget in force that ends first."""
+    left = min(b.ends_at for b in _ACTIVE) - time.process_time()
+    signal.setitimer(signal.ITIMER_PROF, max(left, 1e-3))
+
+
+def _expired(signum: int, frame: object) -> None:
+    now = time.process_time()
+    due = [b for b in _ACTIVE if b.ends_at <= now + 0.01]
+    if not due:  # the timer's granularity: not yet
+        _arm()
+        return
+    raise BudgetExceeded(due[0].seconds, due[0])

@@ -10,10 +10,11 @@ when a failing function calls another graded function that fails too.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
-from grader.engine import shares
+from grader.engine import guard, shares
 from grader.engine.extract import Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
@@ -31,6 +32,14 @@ NOTE_BORROWED = (
     "was used, as the notebook asks you to paste it"
 )
 MSG_NEEDS_FAILED = "; it needs cell {cell}, line {lineno}, which raised {type}: {message}"
+#: the grader's own CPU seconds for judging one question's results (the reference's
+#: take at most about 2: ``grader/README.md``, "The grader's budget")
+JUDGE_SECONDS = float(os.environ.get("RLGRADER_JUDGE_CPU_SECONDS", "15"))
+MSG_JUDGE_BUDGET = (
+    "error: judging what this question's cases returned took the grader more than "
+    "{seconds:g} s of CPU time (the reference's take about 1 s): return values of "
+    "the size and kind the question asks for"
+)
 
 
 #: cells of statements lent by an earlier notebook are numbered from here (the worker
@@ -166,11 +175,30 @@ def grade_notebook(
                 h_run.questions.get(q.id),
                 q.time_limit,
             )
-            grades[q.id] = judge_question(q, run)
+            grades[q.id] = judge_within_budget(q, run)
             _explain_failed_statement(ext, q, grades[q.id], failed)
     _explain_knock_on(ext, questions, grades)
     ordered = {q.id: grades[q.id] for q in questions}
     return NotebookGrade(tnb.topic, tnb.file, ordered, notes)
+
+
+def judge_within_budget(q: Question, run, seconds: float | None = None) -> QuestionGrade:
+    """:func:`judge_question` under :data:`JUDGE_SECONDS` of the grader's CPU time: what
+    the student's code returned decides how long judging takes, so running out is
+    their question's ``error`` with :data:`MSG_JUDGE_BUDGET`, never the grader's.
+    The expected values are computed first, outside the budget (they are ours)."""
+    seconds = JUDGE_SECONDS if seconds is None else seconds
+    spec = get_spec(q.id)
+    spec.cases()
+    spec.expected()
+    budget = None
+    try:
+        with guard.cpu_budget(seconds) as budget:
+            return judge_question(q, run)
+    except guard.BudgetExceeded as exc:
+        if budget is None or exc.budget is not budget:
+            raise  # an outer budget (the notebook's): ours
+        return empty(q, "error", MSG_JUDGE_BUDGET.format(seconds=seconds))
 
 
 def _is_stub_statement(ext: Extraction, st: dict) -> bool:

@@ -16,7 +16,7 @@ import time
 from assignments.questions import TOPICS, questions_for
 from grader.engine import guard
 from grader.engine.canary import grader_error_questions
-from grader.engine.intake import Submission, match_topics
+from grader.engine.intake import Submission, TopicNotebook, match_topics
 from grader.engine.notebook import grade_notebook
 from grader.engine.results import (
     NotebookGrade,
@@ -24,6 +24,14 @@ from grader.engine.results import (
     StudentGrade,
 )
 from grader.engine.sandbox import Sandbox, WorkerStartError
+
+#: the grader's own CPU seconds for reading and matching one student's files
+INTAKE_SECONDS = float(os.environ.get("RLGRADER_INTAKE_CPU_SECONDS", "60"))
+MSG_INTAKE_BUDGET = (
+    "not gradable: reading your files took the grader more than {seconds:g} s of CPU "
+    "time (the course's notebooks take well under one); hand in only the assignment's "
+    "notebooks, with their outputs cleared (Edit > Clear outputs of all cells)"
+)
 
 
 def grade_submission(
@@ -37,7 +45,7 @@ def grade_submission(
     exception, or more than :data:`guard.CPU_SECONDS` of our CPU time) makes that
     notebook's questions ``grader_error`` and is logged in ``out``; the rest is graded."""
     start = time.perf_counter()
-    topics = match_topics(sub)
+    topics = _matched(sub)
     questions: dict[str, QuestionGrade] = {}
     notebooks: dict[str, str | None] = {}
     notes = list(sub.notes)
@@ -50,7 +58,7 @@ def grade_submission(
                 nbg = grade_notebook(topics[topic], qids, sandbox, others=topics)
         except WorkerStartError:
             raise
-        except Exception as exc:  # noqa: BLE001 -- ours, whatever it is: this notebook only
+        except guard.GUARDED as exc:  # ours, whatever it is: this notebook only
             nbg = _failed_notebook(sub, topics[topic], qids, exc, out)
         questions.update(nbg.questions)
         notebooks[topic] = nbg.file
@@ -63,6 +71,22 @@ def grade_submission(
     grade.source, grade.submitted_at = sub.source, sub.submitted_at
     grade.submitted_from = sub.submitted_from
     return grade
+
+
+def _matched(sub: Submission, seconds: float | None = None) -> dict[str, TopicNotebook]:
+    """:func:`match_topics` under :data:`INTAKE_SECONDS` of the grader's CPU time: what
+    the files hold decides how long that takes, so running out makes every topic
+    ``not_gradable`` with :data:`MSG_INTAKE_BUDGET` (the student's, never ours)."""
+    seconds = INTAKE_SECONDS if seconds is None else seconds
+    budget = None
+    try:
+        with guard.cpu_budget(seconds) as budget:
+            return match_topics(sub)
+    except guard.BudgetExceeded as exc:
+        if budget is None or exc.budget is not budget:
+            raise
+    why = MSG_INTAKE_BUDGET.format(seconds=seconds)
+    return {t: TopicNotebook(t, None, None, why) for t in TOPICS}
 
 
 def _failed_notebook(sub: Submission, tnb, qids: list[str], exc: Exception, out) -> NotebookGrade:

@@ -6,6 +6,12 @@ the topic's functions and answers it defines) and a loose file name match
 (``Bandits-final.ipynb``, ``01_bandits (1).ipynb``).  A file that cannot be read
 (:func:`parse_notebook`) makes that topic's questions ``not_gradable`` with a
 message saying what to do.
+
+Only what grading needs is parsed: every candidate is read as JSON with its
+outputs and attachments dropped (:func:`read_json_notebook`: a notebook of a
+million tiny outputs costs what its JSON costs, not a schema validation of each),
+and only the candidate chosen for a topic goes through nbformat's conversion and
+validation (:func:`validated`).
 """
 
 from __future__ import annotations
@@ -67,6 +73,35 @@ class TopicNotebook:
 # ------------------------------------------------------------------------ parsing
 def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, str | None]:
     """``(notebook, None)`` or ``(None, message)``; the message says what to do."""
+    obj, problem = read_json_notebook(data, file, filename)
+    return (None, problem) if obj is None else validated(obj, file)
+
+
+#: what a cell holds that grading never reads (and nbformat would validate item by item)
+UNREAD_CELL_KEYS = ("outputs", "attachments")
+#: a notebook read by :func:`read_json_notebook`, not yet :func:`validated`
+RAW_KEY = "_rlgrader_raw"
+
+
+def _drop_unread(obj: dict) -> None:
+    """The outputs and attachments of every cell (nbformat 4 and 3's worksheets) emptied."""
+    sheets = obj.get("worksheets")
+    groups = [obj.get("cells")]
+    if isinstance(sheets, list):
+        groups += [w.get("cells") for w in sheets if isinstance(w, dict)]
+    for cells in groups:
+        for cell in cells if isinstance(cells, list) else ():
+            if isinstance(cell, dict):
+                for key in UNREAD_CELL_KEYS:
+                    if key in cell:
+                        cell[key] = [] if key == "outputs" else {}
+                if "execution_count" in cell:  # an output's counter: meaningless now
+                    cell["execution_count"] = None
+
+
+def read_json_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, str | None]:
+    """``(the notebook's JSON, None)``, outputs dropped and not yet validated, or
+    ``(None, message)``: enough to match it to a topic."""
     if not data.strip():
         return None, MSG_EMPTY.format(file=file)
     if data.startswith(b"PK\x03\x04"):
@@ -89,6 +124,20 @@ def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, 
         return None, MSG_NOT_NOTEBOOK.format(file=file, detail=f"a JSON {type(obj).__name__}")
     if not isinstance(obj.get("cells"), list) and not isinstance(obj.get("worksheets"), list):
         return None, MSG_NOT_NOTEBOOK.format(file=file, detail="it has no 'cells'")
+    _drop_unread(obj)
+    obj.pop(NOTES_KEY, None)  # the grader's own notes are never read from a submission
+    obj[RAW_KEY] = True
+    if not isinstance(obj.get("cells"), list):  # nbformat 3: its cells only after conversion
+        return validated(obj, file)
+    return obj, None
+
+
+def validated(obj: dict, file: str) -> tuple[dict | None, str | None]:
+    """A notebook from :func:`read_json_notebook` as nbformat reads it (converted to
+    version 4; a notebook nbformat refuses is graded on its JSON), well typed; a
+    notebook already validated is returned as it is."""
+    if not obj.pop(RAW_KEY, False):
+        return obj, None
     cells = obj.get("cells")
     if isinstance(cells, list) and len(cells) > MAX_CELLS:
         # nbformat's validation of 10**5 cells costs seconds: the JSON is graded as is
@@ -98,6 +147,7 @@ def parse_notebook(data: bytes, file: str, filename: str) -> tuple[dict | None, 
     try:
         with warnings.catch_warnings():  # missing ids, duplicate ids...: not the student's concern
             warnings.simplefilter("ignore")
+            text = json.dumps(obj)
             nb = nbformat.reads(text, as_version=4, capture_validation_error={})
         if isinstance(nb.get("cells"), list):
             return _well_typed(nb), None
@@ -221,7 +271,7 @@ def match_topics(sub: Submission) -> dict[str, TopicNotebook]:
         nb, problem = (
             (None, f.problem)
             if f.problem or f.data is None
-            else parse_notebook(f.data, f.name, base)
+            else read_json_notebook(f.data, f.name, base)
         )
         topic, how, tier, score = None, "", 9, 0
         exact = strip_attempt(base)
@@ -263,6 +313,8 @@ def match_topics(sub: Submission) -> dict[str, TopicNotebook]:
             out[topic] = TopicNotebook(topic, None, None, MSG_MISSING.format(filename=filename))
             continue
         (key, f, nb, problem, how), others = cands[0], cands[1:]
+        if nb is not None:  # only the notebook graded is validated
+            nb, problem = validated(nb, f.name)
         notes = [
             NOTE_DUPLICATE.format(other=o[1].name, topic=filename, chosen=f.name) for o in others
         ]

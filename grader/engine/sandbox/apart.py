@@ -94,6 +94,12 @@ def run_share(
         )
         done = [q for q in todo if q["qid"] in result.questions]
         todo = [q for q in todo if q["qid"] not in result.questions]
+        if result.budget.exceeded:  # the share's later questions are not run at all
+            for q in todo:
+                result.questions[q["qid"]] = QuestionRun(
+                    q["qid"], ended="crash", detail=result.budget.exceeded
+                )
+            break
         if ended in ("setup_timeout", "setup_crash"):
             for q in todo:
                 result.questions[q["qid"]] = QuestionRun(

@@ -154,7 +154,7 @@ def run_session(
             if received > lim.max_question_bytes:
                 broken = FrameError(MSG_FLOOD.format(mb=lim.max_question_bytes // 2**20), [])
             try:
-                frames = [] if broken else split_frames(buf, lim.max_frame_bytes)
+                frames = [] if broken else split_frames(buf, lim.max_frame_bytes, result.budget)
             except FrameError as exc:
                 frames, broken = exc.frames, exc
             finished = False

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from grader.engine.sandbox.frames import FrameBudget
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -41,6 +43,8 @@ class SessionResult:
     questions: dict[str, QuestionRun]
     notes: list[dict] = field(default_factory=list)
     workers: int = 0
+    #: what all its workers sent, against the share's budget (``frames.FrameBudget``)
+    budget: FrameBudget = field(default_factory=FrameBudget)
 
 
 class WorkerStartError(Exception):
