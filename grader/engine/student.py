@@ -55,7 +55,7 @@ def grade_submission(
             continue
         try:
             with guard.cpu_budget():
-                nbg = grade_notebook(topics[topic], qids, sandbox, others=topics)
+                nbg = grade_notebook(topics[topic], qids, sandbox, others=topics, earlier=questions)
         except WorkerStartError:
             raise
         except guard.GUARDED as exc:  # ours, whatever it is: this notebook only

@@ -23,7 +23,7 @@ import numpy as np
 from assignments.selfcheck.spec import Property
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import stats, traces
+from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
     Case,
     Outcome,
@@ -40,7 +40,6 @@ from grader.engine.judge.specs.public import grader_arg, selfcheck_public
 
 VI_TOL = {"rtol": 1e-5, "atol": 1e-5}
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
-GREEDY_TOL = 1e-9  #: actions whose Q is within this of the max count as greedy
 #: how far below the optimum the greedy policy's start value may be
 OPTIMAL_SLACK = {"CliffWalking-v1": 1e-6}
 
@@ -109,7 +108,7 @@ def _argmax_compare(got, Q: np.ndarray) -> check.Verdict:
             best = np.flatnonzero(Q[s] == Q[s].max()).tolist()
             return check.fail(
                 f"state {s}: action {a} is not greedy (greedy: {best}, Q[{s}] = {check.fmt(Q[s])})",
-                check.REASON_VALUE,
+                "an action that is not greedy",
             )
     return check.ok(message="an argmax action in every state")
 
@@ -232,19 +231,6 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
 
 
 # ------------------------------------------------------------------------ learning
-def epsilon_greedy_probe(trace: traces.Trace, Q_before: list[np.ndarray], eps: float):
-    """Per step: was the action greedy, and with which probability epsilon-greedy is."""
-    if not trace.steps:  # (the replays give one row per step)
-        return [], []
-    rows = np.asarray(Q_before, dtype=float)  # all steps at once: a row per step
-    acts = np.fromiter((st[1] for st in trace.steps), dtype=np.int64, count=len(trace.steps))
-    greedy = rows >= rows.max(axis=1, keepdims=True) - GREEDY_TOL
-    g = greedy.sum(axis=1)
-    flags = greedy[np.arange(len(acts)), acts].tolist()
-    probs = ((1 - eps) + eps * g / rows.shape[1]).tolist()
-    return flags, probs
-
-
 def learning_judge(
     env: EnvArg,
     n: int,
@@ -255,9 +241,14 @@ def learning_judge(
     rule: str,
     value_check: str | None,
 ):
+    caller = "q_learning.q_learning" if rule == "Q-learning" else "q_learning.sarsa"
+
     def judge(outcome: Outcome, expected) -> check.Verdict:
         if not outcome.ok:
-            return check.raised(outcome.error or {})
+            credit = None
+            if traces.stopped_by_grader(outcome.extra):
+                credit = callee_runs.stopped(caller, outcome, env, alpha, gamma, eps, rule)
+            return credit or check.raised(outcome.error or {})
         trace = traces.get_trace(outcome.extra)
         if isinstance(trace, check.Verdict):
             return trace
@@ -281,6 +272,7 @@ def learning_judge(
             ]
         first = replays[0]()
         parts = []
+        link = None
         v = traces.table_verdict(outcome.value, first[0], "Q", rule, len(trace.steps))
         v.label = "update rule"
         parts.append((3.0, v))
@@ -290,8 +282,14 @@ def learning_judge(
         if own is None:
             v = traces.not_judged()
         else:
-            flags, probs = epsilon_greedy_probe(trace, own[0], eps)
+            flags, probs = callee_runs.epsilon_greedy_probe(trace, own[0], eps)
             v = traces.greedy_rate(trace, flags, probs, eps)
+            if not v.passed:  # the run took what its epsilon_greedy answered: its mistake
+                actions = [st[1] for st in trace.steps]
+                link = callee_runs.followed(
+                    caller, outcome.extra, actions, own[0], eps, len(trace.resets)
+                )
+                v = callees.credited(link) if link is not None else v
             if own[1]:
                 v.message += traces.MSG_OWN_TABLES
         v.label = "behaviour"
@@ -302,6 +300,8 @@ def learning_judge(
         if value_check is not None:
             slack = OPTIMAL_SLACK.get(env.env_id, 0.0) if value_check == "optimal" else 1e9
             v = traces.greedy_policy_check(outcome.value, env, gamma, slack)
+            if not v.passed and link is not None:  # explored as its callee chose
+                v = callees.credited(link)
             v.label = "greedy policy"
             parts.append((2.0, v))
         return check.combine(parts)
