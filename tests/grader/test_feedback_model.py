@@ -60,6 +60,25 @@ def test_notes_appear_where_they_explain_a_lost_point():
     assert all(not nb.notes for nb in others)
 
 
+def test_which_file_was_graded_is_said_even_when_nothing_is_wrong():
+    from grader.engine.intake.match import NOTE_RENAMED
+
+    renamed = "hw1.ipynb: " + NOTE_RENAMED.format(file="hw1.ipynb", topic="bandits", how="x")
+    fb = feedback(student(notes=[renamed, NOT_RUN]))
+    assert fb.notes == [renamed] and fb.fix_first == []
+
+
+def test_a_notebook_that_could_not_be_read_is_one_fix_said_once():
+    g = student({q: "not_gradable" for q in QIDS if q.startswith("model_based.")})
+    for q in g.questions.values():
+        if q.status == "not_gradable":
+            q.message = "02_model_based.ipynb is not valid notebook JSON"
+    fb = feedback(g)
+    assert [(f.qid, f.gain) for f in fb.fix_first] == [("02_model_based.ipynb", "11")]
+    md = feedback_markdown(fb, {})
+    assert md.count("is not valid notebook JSON") == 1  # in its section, once
+
+
 def test_sections_put_the_lost_points_first_with_subtotals():
     fb = feedback(student({"td_learning.ema": "partial", "td_learning.td0_online": "failed"}))
     td = next(nb for nb in fb.notebooks if nb.topic == "td_learning")

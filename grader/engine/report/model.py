@@ -17,13 +17,12 @@ penalty, an override) at the top.  A correct student's feedback has none.
 
 from __future__ import annotations
 
-import re
 import statistics
 from collections import Counter
 from dataclasses import dataclass, field
 
 from assignments.questions import TOPICS, get_question
-from grader.engine.extract import NOTE_NOT_RUN
+from grader.engine.report.notes import notes_by_notebook
 from grader.engine.results import CaseGrade, Gradebook, StudentGrade
 
 STATUS_TEXT = {
@@ -55,9 +54,9 @@ MSG_NOTES_HEAD = "notes on the class:"
 MSG_PRINTED = "Your code printed (first lines):"
 MSG_FIGURE_FAILED = "(the figure of this question could not be drawn: {error}; nothing is lost)"
 MSG_ALL_PASSED = "Every question passed: nothing to fix."
+MSG_FIX_NOTEBOOK = "this notebook could not be graded: its section says why and what to do"
 OUTPUT_CHARS = 1500
-_NOT_RUN = re.compile(re.escape(NOTE_NOT_RUN).replace(re.escape("{code}"), ".*")
-                      .replace(re.escape("{cell}"), r"\d+"))  # fmt: skip
+
 #: how many questions "what to fix first" names, and how long one reason may be
 FIX_FIRST, REASON_CHARS = 3, 200
 
@@ -135,9 +134,10 @@ class NotebookView:
 
 @dataclass
 class FixView:
-    qid: str
+    qid: str  #: the question, or the notebook that could not be graded
     gain: str
     reason: str
+    anchor: str = ""  #: the id of its place in feedback.html
 
 
 @dataclass
@@ -226,36 +226,38 @@ def _order(q: QuestionView) -> tuple:
     return (-q.lost, q.qid)
 
 
-def _notes_by_notebook(g: StudentGrade) -> tuple[dict[str, list[str]], list[str]]:
-    """The student's notes split: per notebook (those that start with its file's name,
-    prefix removed) and about the submission as a whole."""
-    prefixes = {f"{file}: ": t for t, file in g.notebooks.items() if file}
-    per: dict[str, list[str]] = {}
-    whole: list[str] = []
-    for n in g.notes:
-        if _NOT_RUN.search(n):  # an experiment cell the grader did not need: explains nothing
+def fix_first(
+    questions: list[QuestionView], files: dict[str, str] | None = None, n: int = FIX_FIRST
+) -> list[FixView]:
+    """The ``n`` fixes that gain most: a question, or a whole notebook that could not be
+    graded (one fix for all its questions); our own failures are no one's to fix."""
+    files = files or {}
+    fixes: list[tuple[float, str, FixView]] = []
+    unreadable: dict[str, float] = {}
+    for q in questions:
+        if q.lost <= 0 or q.status == "grader_error":
             continue
-        for prefix, topic in prefixes.items():
-            if n.startswith(prefix):
-                per.setdefault(topic, []).append(n[len(prefix) :])
-                break
-        else:
-            whole.append(n)
-    return per, whole
+        if q.status == "not_gradable":
+            topic = q.qid.split(".")[0]
+            unreadable[topic] = unreadable.get(topic, 0.0) + q.lost
+            continue
+        fixes.append((q.lost, q.qid, FixView(q.qid, num(q.lost), q.reason, f"q-{q.qid}")))
+    for topic, lost in unreadable.items():
+        file = files.get(topic, topic)
+        fixes.append((lost, topic, FixView(file, num(lost), MSG_FIX_NOTEBOOK, f"nb-{topic}")))
+    return [f for _, _, f in sorted(fixes, key=lambda x: (-x[0], x[1]))[:n]]
 
 
-def fix_first(questions: list[QuestionView], n: int = FIX_FIRST) -> list[FixView]:
-    """The ``n`` questions whose fix gains most (our own failures are no one's to fix)."""
-    mine = [q for q in questions if q.lost > 0 and q.status != "grader_error"]
-    return [FixView(q.qid, num(q.lost), q.reason) for q in sorted(mine, key=_order)[:n]]
-
-
-def feedback(g: StudentGrade, figures: dict[str, FigureView] | None = None, **errors) -> Feedback:
+def feedback(
+    g: StudentGrade,
+    figures: dict[str, FigureView] | None = None,
+    figure_errors: dict[str, str] | None = None,
+) -> Feedback:
     """The feedback of one student; ``figures`` maps a question to its drawn figure,
-    ``errors`` (``figure_errors=``) a question to why its figure failed."""
+    ``figure_errors`` a question to why its figure could not be drawn."""
     figures = figures or {}
-    failed_figures: dict[str, str] = errors.get("figure_errors", {})
-    per_notebook, whole = _notes_by_notebook(g)
+    failed_figures = figure_errors or {}
+    per_notebook, whole = notes_by_notebook(g)
     unreadable = {q.message for q in g.questions.values() if q.status == "not_gradable"}
     questions = []
     for qid, q in g.questions.items():
@@ -299,7 +301,7 @@ def feedback(g: StudentGrade, figures: dict[str, FigureView] | None = None, **er
         questions,
         whole,
         notebooks=sections(questions, {t: f for t, f in g.notebooks.items() if f}, rest),
-        fix_first=fix_first(questions),
+        fix_first=fix_first(questions, {t: f for t, f in g.notebooks.items() if f}),
         penalty=num(g.penalty),
         final=num(g.final),
     )

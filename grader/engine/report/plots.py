@@ -196,7 +196,8 @@ def alt_text(qid: str, data: list[dict]) -> str:
     text = f"{qid}: {what}, for the case '{first.get('case', '')}'"
     if first.get("clipped"):
         text += f"; values that are not numbers or beyond ±{CLIP:g} are drawn clipped"
-    return text + _largest_difference(first) + "."
+    text += _largest_difference(first) + "."
+    return text.replace("[", "(").replace("]", ")")  # it is a Markdown image's alt too
 
 
 def _largest_difference(data: dict) -> str:
@@ -237,7 +238,7 @@ def draw(qid: str, plots: list[dict]) -> tuple[bytes, FigureView] | None:
     drawable = [p for p in plots if p.get("kind") in _TABLES]
     if not drawable:
         return None
-    # the case that went most wrong is the one drawn: one whose table came back first
+    # the first public case whose table came back is the one drawn
     data = next((p for p in drawable if p.get("yours") is not None), drawable[0])
     if data.get("yours") is None and data["kind"] != "values":
         return None
