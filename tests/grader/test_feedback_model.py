@@ -189,3 +189,19 @@ def test_a_figure_that_fails_is_left_out_with_a_note(tmp_path, monkeypatch):
     data = _learning("td_learning.td0_evaluate", {(1, 1): 0.5})
     g.questions["td_learning.td0_online"].cases[0].plot = data
     assert set(figures(g)[0]) == {"td_learning.td0_online"}
+
+
+def test_the_class_summary_escapes_student_text(tmp_path):
+    from grader.engine.report.classplot import summary_png
+    from grader.engine.report.model import class_summary
+    from grader.engine.report.render import summary_html
+
+    hostile = '<script>alert(1)</script>"x'
+    students = [student({"td_learning.ema": "failed"}, name=hostile), student(name="plain")]
+    students[0].questions["td_learning.ema"].cases[0].label = "<img src=x onerror=alert(1)>"
+    book = Gradebook(QIDS, students, "namespace", tmp_path)
+    picture = class_picture(book)
+    page = summary_html(picture, class_summary(book), summary_png(picture))
+    assert "<script" not in page and "<img src=x" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;&#34;x" in page  # shown, as text
+    assert "&lt;img src=x onerror=alert(1)&gt;" in page and ">plain<" in page
