@@ -4,8 +4,7 @@ The grader notes much on a notebook: cells it did not run, a syntax error, a
 function taken from another notebook, which file was graded.  A note is shown only
 where it explains a lost point (:mod:`.model` puts a notebook's notes in the
 section of a notebook that lost points, under the question whose function they
-name); which file was graded is about the submission and always said at the top;
-an experiment cell the grader did not need explains nothing and is never shown.
+name); which file was graded is about the submission and always said at the top.
 Notes are recognised by the templates that wrote them, never by their position.
 """
 
@@ -13,7 +12,6 @@ from __future__ import annotations
 
 import re
 
-from grader.engine.extract import NOTE_NOT_RUN
 from grader.engine.intake.match import NOTE_DUPLICATE, NOTE_RENAMED
 from grader.engine.results import StudentGrade
 
@@ -23,8 +21,6 @@ def _pattern(template: str) -> re.Pattern:
     return re.compile(re.sub(r"\\\{\w+\\\}", ".*", re.escape(template)))
 
 
-#: an experiment cell the grader did not need: it explains no lost point, never shown
-_NOT_RUN = _pattern(NOTE_NOT_RUN)
 #: which file was graded for a notebook: about the submission, always shown at the top
 _ABOUT_FILES = [_pattern(t) for t in (NOTE_DUPLICATE, NOTE_RENAMED)]
 
@@ -36,8 +32,6 @@ def notes_by_notebook(g: StudentGrade) -> tuple[dict[str, list[str]], list[str]]
     per: dict[str, list[str]] = {}
     whole: list[str] = []
     for n in g.notes:
-        if _NOT_RUN.search(n):
-            continue
         if any(p.search(n) for p in _ABOUT_FILES):
             whole.append(n)
             continue
