@@ -197,3 +197,21 @@ def test_book_topics_are_the_sections(pages):
     # control for the browser tests' expectations: the subtotals they look for exist
     _out, book = pages
     assert book_topics(book) == list(dict.fromkeys(q.split(".")[0] for q in book.qids))
+
+
+def test_a_graded_class_reads_the_same(browser, reference_class):
+    """The pages of a class graded for real (the session's reference, stubs and
+    correct-but-different students) hold the same structure and raise no error."""
+    _subs, out, book = reference_class
+    for sid in book["students"]:
+        page, errors = _open(browser, out / "students" / sid / "feedback.html")
+        page.evaluate("() => document.querySelectorAll('details').forEach(d => d.open = true)")
+        s = _structure(page)
+        _valid(s)
+        assert all(q in s["text"] for q in book["questions"]) and errors == []
+        page.close()
+    page, errors = _open(browser, out / "summary.html")
+    _valid(_structure(page))
+    assert errors == []
+    _shot(page, "summary-graded.png")
+    page.close()
