@@ -58,6 +58,25 @@ def test_notes_appear_where_they_explain_a_lost_point():
     assert all(not nb.notes for nb in others)
 
 
+def test_which_file_was_graded_is_said_even_when_nothing_is_wrong():
+    from grader.engine.intake.match import NOTE_RENAMED
+
+    renamed = "hw1.ipynb: " + NOTE_RENAMED.format(file="hw1.ipynb", topic="bandits", how="x")
+    fb = feedback(student(notes=[renamed, SYNTAX]))
+    assert fb.notes == [renamed] and fb.fix_first == []
+
+
+def test_a_notebook_that_could_not_be_read_is_one_fix_said_once():
+    g = student({q: "not_gradable" for q in QIDS if q.startswith("model_based.")})
+    for q in g.questions.values():
+        if q.status == "not_gradable":
+            q.message = "02_model_based.ipynb is not valid notebook JSON"
+    fb = feedback(g)
+    assert [(f.qid, f.gain) for f in fb.fix_first] == [("02_model_based.ipynb", "11")]
+    md = feedback_markdown(fb, {})
+    assert md.count("is not valid notebook JSON") == 1  # in its section, once
+
+
 def test_sections_put_the_lost_points_first_with_subtotals():
     fb = feedback(student({"td_learning.ema": "partial", "td_learning.td0_online": "failed"}))
     td = next(nb for nb in fb.notebooks if nb.topic == "td_learning")
@@ -168,3 +187,19 @@ def test_a_figure_that_fails_is_left_out_with_a_note(tmp_path, monkeypatch):
     data = _learning("td_learning.td0_evaluate", {(1, 1): 0.5})
     g.questions["td_learning.td0_online"].cases[0].plot = data
     assert set(figures(g)[0]) == {"td_learning.td0_online"}
+
+
+def test_the_class_summary_escapes_student_text(tmp_path):
+    from grader.engine.report.classplot import summary_png
+    from grader.engine.report.model import class_summary
+    from grader.engine.report.render import summary_html
+
+    hostile = '<script>alert(1)</script>"x'
+    students = [student({"td_learning.ema": "failed"}, name=hostile), student(name="plain")]
+    students[0].questions["td_learning.ema"].cases[0].label = "<img src=x onerror=alert(1)>"
+    book = Gradebook(QIDS, students, "namespace", tmp_path)
+    picture = class_picture(book)
+    page = summary_html(picture, class_summary(book), summary_png(picture))
+    assert "<script" not in page and "<img src=x" not in page
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;&#34;x" in page  # shown, as text
+    assert "&lt;img src=x onerror=alert(1)&gt;" in page and ">plain<" in page
