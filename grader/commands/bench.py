@@ -76,6 +76,59 @@ def _kernel_start_seconds(repeats: int = 3) -> float:
     return sorted(times)[len(times) // 2]
 
 
+def _cpu() -> float:
+    """CPU seconds (user + system) of this process and of every child it has reaped."""
+    import resource
+
+    own = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def write_bench_class(subs, students: int) -> None:
+    """``students`` distinct correct students (the reference, each notebook's metadata
+    naming its student, so no two submissions are the same) under ``subs``."""
+    from assignments.questions import NOTEBOOKS, TOPICS
+    from grader.authoring import samples
+
+    for i in range(students):
+        for topic in TOPICS:
+            nb = samples.filled(topic)
+            nb.metadata["bench_student"] = i  # distinct submissions
+            samples.write(nb, subs / f"student{i:02d}" / NOTEBOOKS[topic])
+
+
+def run_profile(students: int = 6, jobs: int = 1) -> int:
+    """One class of ``students`` distinct correct students graded with the profile on
+    (:mod:`grader.engine.profile`): CPU per stage and per question, and the whole run's
+    CPU and wall time per student.  At ``--jobs 1`` everything of the grader's runs in
+    this process, so every stage is seen; the reference's side is computed before."""
+    import tempfile
+    from pathlib import Path
+
+    from grader.engine import profile
+    from grader.engine.pipeline import grade_class
+
+    with tempfile.TemporaryDirectory(prefix="rlgrader-profile-") as tmp:
+        subs = Path(tmp) / "class"
+        write_bench_class(subs, students)
+        prof = profile.enable()
+        try:
+            cpu0, wall0 = _cpu(), time.perf_counter()
+            book = grade_class(subs, Path(tmp) / "out", jobs=jobs, progress=False)
+            cpu, wall = _cpu() - cpu0, time.perf_counter() - wall0
+        finally:
+            profile.disable()
+    print(f"profile of {students} students at --jobs {jobs} (isolation: {book.isolation})")
+    for line in profile.report_lines(prof, students):
+        print(line)
+    print(
+        f"whole run: CPU {cpu:.1f} s ({cpu / students:.2f} s per student), "
+        f"wall {wall:.1f} s ({wall / students:.2f} s per student)"
+    )
+    return 0
+
+
 def run_grading_benchmark(students: int = 6) -> int:
     """``--jobs 2`` against ``--jobs 1`` on one class, and a stub-only notebook against a
     Jupyter kernel start, in one run (figures for the README)."""
@@ -148,6 +201,14 @@ def add_parser(sub) -> None:
         "stub-only submission against starting a Jupyter kernel",
     )
     bench.add_argument(
+        "--profile",
+        action="store_true",
+        help="grade one class with the profile on: CPU per stage (intake, extraction, "
+        "worker start, the student's calls, judging, trusted replay, reports, figures) "
+        "and per question",
+    )
+    bench.add_argument("--jobs", type=int, default=1, help="--jobs of the profiled run")
+    bench.add_argument(
         "--students",
         type=int,
         default=6,
@@ -156,6 +217,8 @@ def add_parser(sub) -> None:
 
 
 def main(args, parser) -> int:
+    if args.profile:
+        return run_profile(students=args.students, jobs=args.jobs)
     if args.grading:
         return run_grading_benchmark(students=args.students)
     return run_benchmarks(runs=args.runs, steps=args.steps)

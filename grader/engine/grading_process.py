@@ -18,7 +18,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from grader.engine import canary, guard, report
+from grader.engine import canary, guard, profile, report
 from grader.engine.intake import Submission
 from grader.engine.sandbox import Sandbox, WorkerStartError, set_slot
 from grader.engine.student import grade_submission
@@ -99,7 +99,7 @@ def _grade_guarded(sub: Submission, qids: list[str], key: str, out: str) -> dict
             grade.isolation = _CONFIG["level"]
             return grade.to_dict()  # no feedback, no state: the next run grades them again
         grade.isolation = _CONFIG["level"]
-        with guard.cpu_budget():
+        with guard.cpu_budget(), profile.stage("reports"):
             report.write_feedback(Path(out), grade)
     except Exception as exc:  # noqa: BLE001 -- ours, whatever it is: this student only
         close_sandbox()  # whatever state it was left in: the next student gets a fresh one

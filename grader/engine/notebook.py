@@ -13,7 +13,7 @@ import json
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
-from grader.engine import shares
+from grader.engine import profile, shares
 from grader.engine.extract import Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
@@ -108,7 +108,8 @@ def grade_notebook(
         for q in questions:
             grades[q.id] = empty(q, "not_gradable", tnb.problem or "not gradable")
         return NotebookGrade(tnb.topic, tnb.file, grades, list(tnb.notes))
-    ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
+    with profile.stage("extraction"):
+        ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
     to_run: list[Question] = []
     for q in questions:
         if q.kind == "function":
@@ -166,7 +167,8 @@ def grade_notebook(
                 h_run.questions.get(q.id),
                 q.time_limit,
             )
-            grades[q.id] = judge_question(q, run)
+            with profile.stage("judging", q.id):
+                grades[q.id] = judge_question(q, run)
             _explain_failed_statement(ext, q, grades[q.id], failed)
     _explain_knock_on(ext, questions, grades)
     ordered = {q.id: grades[q.id] for q in questions}

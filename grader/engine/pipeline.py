@@ -34,7 +34,17 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
-from grader.engine import canary, grading_process, guard, interrupts, late, merge, overrides, report
+from grader.engine import (
+    canary,
+    grading_process,
+    guard,
+    interrupts,
+    late,
+    merge,
+    overrides,
+    profile,
+    report,
+)
 from grader.engine.canary import refuse_readable_submissions, refuse_silent_fallback, run_canary
 from grader.engine.grading_process import STATE_DIR
 from grader.engine.intake import ClassIntake, Submission, discover_class
@@ -103,7 +113,8 @@ def grade_class(
         qids = select_questions(only)
         if late_policy is not None:
             late.parse_deadline(late_policy[0])  # refused before anything is written
-        intake = discover_class(submissions, out)  # refuses an OUT inside SUBMISSIONS
+        with profile.stage("intake"):
+            intake = discover_class(submissions, out)  # refuses an OUT inside SUBMISSIONS
         prior = merge.Prior.load(out) if (only or students) else None
         subs = merge.select_students(intake.submissions, students)
         if force:
@@ -190,7 +201,8 @@ class _Run:
         config = {"hidden": hidden, "level": self.level}
         if self.todo:
             run_canary(self.probe)
-            prepare(qids)
+            with profile.stage("reference (once per course)"):
+                prepare(qids)
             self.isolation_notes.append(self.probe.limits_note)  # known once a worker ran
         self.isolation_notes += [n for n in [proc_note(self.level)] if n]
         if len(self.todo) <= 1 or self.jobs <= 1:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 from typing import Any
 
+from grader.engine import profile
 from grader.engine.report.model import num, pass_rate
 from grader.engine.results import Gradebook
 
@@ -32,6 +33,7 @@ def _png(fig, *, tight: bool = True) -> bytes:
     return buf.getvalue()
 
 
+@profile.staged("figures")
 def plot_question(plots: list[dict[str, Any]]) -> bytes | None:
     """A question's figure: every testbed case's curves over its reference band,
     one colour per epsilon (the book's Figure 2.2: average reward and % optimal
@@ -69,6 +71,7 @@ def plot_question(plots: list[dict[str, Any]]) -> bytes | None:
     return _png(fig, tight=False)
 
 
+@profile.staged("figures")
 def summary_png(book: Gradebook) -> bytes:
     import numpy as np
 

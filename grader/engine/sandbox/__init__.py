@@ -52,6 +52,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from grader.engine import profile
 from grader.engine import worker as worker_package
 from grader.engine.sandbox import apart, cgroups, processes
 from grader.engine.sandbox.cgroups import NOTE_NONE
@@ -372,6 +373,7 @@ class Sandbox:
         uid = getattr(proc, "uid", None)
         processes.stop_worker(proc, level, uid if level != PROCESS else None)
         if (group := getattr(proc, "cgroup", None)) is not None:
+            profile.worker_rest(proc)  # its exit (and a question cut short), with its start
             group.remove()  # every member, setsid or not, then the folders
         if level == UID and uid is not None:  # no private /tmp here: sweep what it left
             processes.remove_files_of(uid)

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from grader.engine import profile
 from grader.engine.sandbox.cgroups import WALL_FACTOR, WorkerGroup
 from grader.engine.sandbox.frames import FrameError, split_frames
 from grader.engine.sandbox.processes import exit_detail
@@ -163,9 +164,11 @@ def run_session(
                 now = time.monotonic()
                 if kind == "started" and not started:
                     started = True
+                    profile.worker_cpu(proc, "worker start")
                     phase.begin(lim.setup_seconds)
                 elif kind == "ready" and not ready:
                     ready = True
+                    profile.worker_cpu(proc, "definitions")
                     result.notes = clean_notes(frame.get("notes"))
                     phase_start = now
                     phase.begin(time_limits[order[0]])
@@ -179,6 +182,7 @@ def run_session(
                     out = frame.get("output")
                     current.output = out[:4000] if isinstance(out, str) else ""
                     current.seconds = round(now - phase_start, 3)
+                    profile.worker_cpu(proc, "student calls", current.qid)
                     result.questions[current.qid] = current
                     remaining = [q for q in order if q not in result.questions]
                     if not remaining:
@@ -196,6 +200,8 @@ def run_session(
             if finished:
                 break
     finally:
+        if current is not None and outcome in ("timeout", "crash"):
+            profile.worker_cpu(proc, "student calls", current.qid)
         if outcome in ("crash", "setup_crash"):
             # let it finish dying so that its exit status says why
             with contextlib.suppress(subprocess.TimeoutExpired):

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from grader.engine import profile
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
 from grader.engine.judge.specs.replays import Trace
@@ -144,7 +145,8 @@ def replay(env: EnvArg, trace: Trace, seed: int) -> check.Verdict:
     (:func:`grader.engine.judge.specs.traces.check_episodes`); resets that start no
     episode are replayed too (they draw from the generator in the student's env)."""
     try:
-        return _replay(trusted(env), trace, seed)
+        with profile.stage("trusted replay"):
+            return _replay(trusted(env), trace, seed)
     except Exception:  # noqa: BLE001 -- the recorded actions came from the student
         return check.fail(MSG_UNREPLAYABLE.format(t="?"), REASON_DIVERGED)
 
