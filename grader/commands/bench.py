@@ -147,19 +147,15 @@ def run_grading_benchmark(students: int = 6) -> int:
     with tempfile.TemporaryDirectory(prefix="rlgrader-bench-") as tmp:
         root = Path(tmp)
         subs = root / "class"
-        for i in range(students):
-            for topic in TOPICS:
-                nb = samples.filled(topic)
-                nb.metadata["bench_student"] = i  # distinct submissions
-                samples.write(nb, subs / f"student{i:02d}" / NOTEBOOKS[topic])
+        write_bench_class(subs, students)
         stub_dir = root / "stub" / "stubs"
         for topic in TOPICS:
             samples.write(samples.stub_notebook(topic), stub_dir / NOTEBOOKS[topic])
-        timings = {}
+        timings, cpus = {}, {}
         for jobs in (1, 2):
-            start = time.perf_counter()
+            cpu0, start = _cpu(), time.perf_counter()
             book = grade_class(subs, root / f"out{jobs}", jobs=jobs, progress=False)
-            timings[jobs] = time.perf_counter() - start
+            timings[jobs], cpus[jobs] = time.perf_counter() - start, _cpu() - cpu0
         sub = read_folder(stub_dir, "stubs")
         per_notebook = []
         for _ in range(20):
@@ -177,6 +173,11 @@ def run_grading_benchmark(students: int = 6) -> int:
         f"  --jobs 1                     : {timings[1]:8.2f} s  ({per_student:.2f} s per student)"
     )
     print(f"  --jobs 2                     : {timings[2]:8.2f} s")
+    for jobs in (1, 2):
+        print(
+            f"  CPU at --jobs {jobs}              : {cpus[jobs]:8.2f} s  "
+            f"({cpus[jobs] / students:.2f} s per student, user + system, every process)"
+        )
     print(
         f"  speed-up                     : {timings[1] / timings[2]:8.2f}x on "
         f"{os.cpu_count()} cores"

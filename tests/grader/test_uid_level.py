@@ -217,7 +217,8 @@ def test_a_worker_cannot_see_the_graders_processes(uid_python):
         with Sandbox(level=UID) as sb:
             if why := canary_failure(sb):
                 pytest.skip(f"the uid level cannot start here: {why}")
-            leak = f"print(open('/proc/{os.getpid()}/cmdline', 'rb').read().count(b'pytest'))"
+            # (b'python': a pytest-xdist process's command line does not name pytest)
+            leak = f"print(open('/proc/{os.getpid()}/cmdline', 'rb').read().count(b'python'))"
             assert int(_as_uid(sb.uid, leak) or 0) >= 1  # control: readable without the fence
             source = PROC_PROBE.format(grader=os.getpid(), other=other.pid)
             statements = [{"cell": 1, "lineno": 1, "source": textwrap.dedent(source)}]

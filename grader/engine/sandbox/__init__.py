@@ -54,7 +54,7 @@ from typing import Any
 
 from grader.engine import profile
 from grader.engine import worker as worker_package
-from grader.engine.sandbox import apart, cgroups, processes
+from grader.engine.sandbox import apart, cgroups, processes, zygote
 from grader.engine.sandbox.cgroups import NOTE_NONE
 from grader.engine.sandbox.frames import split_frames
 from grader.engine.sandbox.interpreter import stdlib_paths, worker_python
@@ -162,6 +162,8 @@ class Sandbox:
         self._hidden_uid: int | None = None
         self._hidden_uid_lock: int | None = None
         self._closing = threading.RLock()
+        self._zygotes: dict[str, zygote.Zygote] = {}  #: interpreter -> its zygote
+        self.zygote = zygote.wanted()  #: fork workers from a zygote (sandbox/zygote.py)
         self.halted = False  #: set by :meth:`halt`: no worker starts any more
         processes.become_subreaper()
         self.level = level or os.environ.get("RLGRADER_ISOLATION") or self.detect_isolation()
@@ -176,6 +178,7 @@ class Sandbox:
         """Kill every worker still running (with its whole tree) and remove the run
         folder; safe from a signal handler or another thread, and more than once."""
         self.halt()  # each worker's owner still closes its pipe (see _stop)
+        zygote.close_all(self)
         shutil.rmtree(self.run_dir, ignore_errors=True)
         _OWN_RUN_DIRS.discard(self.run_dir)
         with self._closing:  # one close of each lock file, whichever thread is first
@@ -320,24 +323,17 @@ class Sandbox:
             if group is not None:
                 cmd = group.join_command(cmd)
         try:
-            proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                pass_fds=(write_fd,),
-                start_new_session=True,
-                cwd=str(self.run_dir),
-                env={"PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8"},
-            )
-        except OSError as exc:
+            if self.zygote:
+                name = f"{_slot}-{counter}"
+                proc = zygote.fork_worker(self, level, uid, env, group, write_fd, cwd, name)
+            else:
+                proc = processes.popen_worker(cmd, write_fd, self.run_dir)
+        except BaseException as exc:
             os.close(read_fd)
             if group is not None:
                 group.remove()
-            raise WorkerStartError(f"{cmd[0]} could not be started: {exc}") from None
-        except BaseException:
-            if group is not None:
-                group.remove()
+            if isinstance(exc, OSError):
+                raise WorkerStartError(f"{cmd[0]} could not be started: {exc}") from None
             raise
         finally:
             os.close(write_fd)
@@ -365,6 +361,7 @@ class Sandbox:
             os.close(read_fd)
         if level != NAMESPACE:
             shutil.rmtree(cwd, ignore_errors=True)
+        zygote.tidy(proc)
 
     def _kill(self, proc: subprocess.Popen, level: str) -> None:
         """Kill a live worker's whole tree and sweep what it left (idempotent)."""

@@ -168,8 +168,9 @@ def namespace_script(
         "cd /",
         f"umount -l {q(OLD_ROOT)}",
         f"rmdir {q(OLD_ROOT)}",
-        f"exec {setpriv(uid)} " + " ".join(q(a) for a in argv),
     ]
+    if argv:  # without: the root only (a zygote's worker drops to uid itself: zygote.py)
+        lines.append(f"exec {setpriv(uid)} " + " ".join(q(a) for a in argv))
     return "\n".join(lines)
 
 

@@ -46,6 +46,21 @@ class Drain(threading.Thread):
         return self.kept.decode("utf-8", "replace")
 
 
+def popen_worker(cmd: list[str], result_fd: int, cwd) -> subprocess.Popen:
+    """A worker started as its own command line (``RLGRADER_ZYGOTE=0``), in a session of
+    its own, with only ``result_fd`` passed beside its pipes."""
+    return subprocess.Popen(
+        cmd,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        pass_fds=(result_fd,),
+        start_new_session=True,
+        cwd=str(cwd),
+        env={"PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8"},
+    )
+
+
 def exit_detail(returncode: int | None, stderr: str) -> str:
     if returncode is not None and returncode < 0:
         try:
