@@ -24,6 +24,7 @@ Every file is written atomically (a temporary file, then ``os.replace``).
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import hashlib
 import json
 import multiprocessing
@@ -41,12 +42,12 @@ from grader.engine import (
     interrupts,
     late,
     merge,
+    outdir,
     overrides,
     profile,
     report,
 )
 from grader.engine.canary import refuse_readable_submissions, refuse_silent_fallback, run_canary
-from grader.engine.grading_process import STATE_DIR
 from grader.engine.intake import ClassIntake, Submission, discover_class
 from grader.engine.judge.specs.base import cache_dir
 from grader.engine.progress import NORMAL, QUIET, Progress
@@ -73,14 +74,18 @@ def _exit_codes(pool) -> dict[int, int | None]:
 
 
 def _load_state(out: Path, student: str, key: str) -> StudentGrade | None:
-    path = out / STATE_DIR / f"{student}.json"
+    """The saved grade for this key, if its feedback is there too (else: graded again)."""
+    if not (outdir.student_folder(out, student) / "feedback.md").is_file():
+        return None
+    return outdir.load_grade(out, student, key)
+
+
+def _previous_isolation_notes(out: Path) -> list[str]:
     try:
-        d = json.loads(path.read_text())
-        if d.get("key") == key and (out / student / "feedback.md").is_file():
-            return StudentGrade.from_dict(d)
+        notes = json.loads((out / "gradebook.json").read_text())["grader"]["isolation_notes"]
     except (OSError, ValueError, KeyError, TypeError):
-        pass
-    return None
+        return []
+    return [n for n in notes if isinstance(n, str)] if isinstance(notes, list) else []
 
 
 def grade_class(
@@ -122,8 +127,7 @@ def grade_class(
         out = Path(out)
         try:
             out.mkdir(parents=True, exist_ok=True)
-            (out / STATE_DIR).mkdir(exist_ok=True, mode=0o700)
-            os.chmod(out / STATE_DIR, 0o700)  # the saved grades hold hidden cases' details
+            outdir.make_state_folders(out)  # the saved grades hold hidden cases' details
         except OSError as exc:
             raise OutputFolderError(f"cannot create the output folder {out}: {exc}") from None
         report.remove_stale_temporaries(out)
@@ -198,13 +202,15 @@ class _Run:
                 self.done[s.student] = cached
                 bar.step(cached, cached=True)
         self.todo = [s for s in self.subs if s.student not in self.done]
-        config = {"hidden": hidden, "level": self.level}
+        config = {"hidden": hidden, "level": self.level, "parent": os.getpid()}
         if self.todo:
             run_canary(self.probe)
             with profile.stage("reference (once per course)"):
                 prepare(qids)
             self.isolation_notes.append(self.probe.limits_note)  # known once a worker ran
         self.isolation_notes += [n for n in [proc_note(self.level)] if n]
+        if not self.todo:  # nothing ran: what the jail could do is what the last run said
+            self.isolation_notes = _previous_isolation_notes(out) or self.isolation_notes
         if len(self.todo) <= 1 or self.jobs <= 1:
             grading_process.init_config(config, self.probe)
             try:
@@ -268,9 +274,10 @@ class _Run:
         died} for the students whose process died (found by their running markers)."""
         ctx = multiprocessing.get_context("fork")
         counter, lock = ctx.Value("i", 0), ctx.Lock()
-        markers = Path(self.out) / STATE_DIR
-        for m in markers.glob(f"*{grading_process.RUNNING}"):
-            m.unlink(missing_ok=True)
+        markers = outdir.running_folder(self.out)
+        for m in markers.iterdir():
+            with contextlib.suppress(OSError):  # a folder there is none of ours: left alone
+                m.unlink()
         self.pool = concurrent.futures.ProcessPoolExecutor(
             max_workers=min(jobs, len(subs)),
             mp_context=ctx,

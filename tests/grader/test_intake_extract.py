@@ -149,10 +149,10 @@ def test_broken_student_does_not_disturb_the_class(tmp_path):
     assert broken["bandits.epsilon_greedy"]["message"].startswith(
         "01_bandits.ipynb is not valid notebook JSON"
     )
-    feedback = (tmp_path / "out" / "broken" / "feedback.md").read_text()
+    feedback = (tmp_path / "out" / "students" / "broken" / "feedback.md").read_text()
     assert feedback.count("is not valid notebook JSON") == 1  # once, in the notes
     assert report.MSG_SEE_NOTES in feedback
-    html = (tmp_path / "out" / "broken" / "feedback.html").read_text()
+    html = (tmp_path / "out" / "students" / "broken" / "feedback.html").read_text()
     assert "src='http" not in html and "href='http" not in html  # readable offline
 
 
@@ -229,5 +229,10 @@ def test_last_definition_wins_and_answers_need_running():
 
 def test_strip_ipython_keeps_line_numbers():
     text, skipped = strip_ipython("%time x = 1\nnp.argmax?\ny = 2")
-    assert skipped is None and text.split("\n") == ["", "", "y = 2"]
+    # read as IPython reads it: %time runs its statement, obj? asks for help
+    assert skipped is None and text.split("\n")[:3] == [
+        "x = 1",
+        "get_ipython().run_line_magic('pinfo', 'np.argmax')",
+        "y = 2",
+    ]
     assert json.dumps(strip_ipython("%%writefile a.py\nprint(1)")) == '["", "writefile"]'
