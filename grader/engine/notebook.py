@@ -16,7 +16,7 @@ import re
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
-from grader.engine import guard, shares
+from grader.engine import guard, profile, shares
 from grader.engine.extract import MSG_LEFT_OUT, Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
@@ -125,7 +125,8 @@ def grade_notebook(
         for q in questions:
             grades[q.id] = empty(q, "not_gradable", tnb.problem or "not gradable")
         return NotebookGrade(tnb.topic, tnb.file, grades, list(tnb.notes))
-    ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
+    with profile.stage("extraction"):
+        ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
     to_run: list[Question] = []
     for q in questions:
         if q.kind == "function":
@@ -189,7 +190,8 @@ def grade_notebook(
                 q.time_limit,
                 e_run.questions.get(q.id),
             )
-            grades[q.id] = judge_within_budget(q, run)
+            with profile.stage("judging", q.id):
+                grades[q.id] = judge_within_budget(q, run)
             callees.name_callees(q.id, grades[q.id])
             _explain_failed_statement(ext, q, grades[q.id], failed)
     _explain_knock_on(ext, questions, grades, earlier or {})

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from grader.engine import profile
 from grader.engine.judge.figures import CLIFF, CLIP, WORLD_4X3
 from grader.engine.report.model import FigureView, num
 
@@ -227,6 +228,7 @@ def _largest_difference(data: dict) -> str:
     )
 
 
+@profile.staged("figures")
 def draw(qid: str, plots: list[dict]) -> tuple[bytes, FigureView] | None:
     """A question's figure and its text alternative, or None if it has none; raises
     only to say why it could not be drawn (the caller leaves it out with a note)."""
