@@ -347,3 +347,19 @@ def test_a_gradescope_submission_without_its_folder_is_still_a_person(tmp_path):
     found = intake.discover_class(place(tmp_path / "s", files, "zip"))
     assert sorted(s.student for s in found.submissions) == sorted(PEOPLE["gradescope"])
     assert [s.files for s in found.submissions if s.lms_id == "1003"] == [[]]
+
+
+def test_a_late_upload_that_is_a_zip_keeps_the_lms_late_marker(tmp_path):
+    """The unpacking of a person's zip keeps what the LMS said of it (LATE), and gives
+    it no time of its own (its members dated 2001 count for nothing)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr(zipfile.ZipInfo("01_bandits.ipynb", date_time=(2001, 1, 1, 0, 0, 0)), done())
+    files = {
+        "doejane_LATE_99999_70001_hw.zip": buf.getvalue(),
+        "smithjohn_12345_70002_hw.zip": buf.getvalue(),  # the control: not marked late
+    }
+    subs = {s.lms_id: s for s in intake.discover(place(tmp_path / "s", files, "zip"))}
+    assert (subs["99999"].late, subs["99999"].submitted_at) == (True, None)
+    assert (subs["12345"].late, subs["12345"].submitted_at) == (False, None)
+    assert intake.match_topics(subs["99999"])["bandits"].nb is not None
