@@ -162,6 +162,15 @@ def load_times(out: Path) -> dict[str, float]:
 
 def apply_and_write(out: Path, students: list[StudentGrade]) -> list[StudentGrade]:
     """The students with OUT's late policy applied (copies); their feedback rewritten."""
+    result = apply(out, students)
+    for before, after in zip(students, result, strict=True):
+        if len(after.notes) > len(before.notes):  # a penalty or a note on the time
+            write_feedback(out, after)
+    return result
+
+
+def apply(out: Path, students: list[StudentGrade]) -> list[StudentGrade]:
+    """The students with OUT's late policy applied: a copy of each one it changes."""
     policy = load_policy(out)
     if policy is None:
         return students
@@ -181,6 +190,5 @@ def apply_and_write(out: Path, students: list[StudentGrade]) -> list[StudentGrad
         g = copy.deepcopy(g)
         g.penalty = points
         g.notes.append(note)
-        write_feedback(out, g)
         result.append(g)
     return result

@@ -200,7 +200,7 @@ class _Run:
             cached = _load_state(out, s.student, keys[s.student])
             if cached is not None:
                 self.done[s.student] = cached
-                bar.step(cached, cached=True)
+                bar.step(self._as_final(cached), cached=True)
         self.todo = [s for s in self.subs if s.student not in self.done]
         config = {"hidden": hidden, "level": self.level, "parent": os.getpid()}
         if self.todo:
@@ -311,7 +311,13 @@ class _Run:
     def _record(self, g: StudentGrade, bar: Progress) -> None:
         if g.student not in self.done:
             self.done[g.student] = g
-            bar.step(g)
+            bar.step(self._as_final(g))
+
+    def _as_final(self, g: StudentGrade) -> StudentGrade:
+        """The student as the gradebook will show them (overrides and late policy applied,
+        nothing written), so the progress line gives the total the LMS gets."""
+        shown, _ = overrides.apply_overrides(self.out, [g], self.qids)
+        return late.apply(self.out, shown)[0]
 
     def _died(self, sub: Submission, key: str, how: str, bar: Progress) -> None:
         why = grading_process.MSG_PROCESS_DIED.format(how=how)

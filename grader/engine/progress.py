@@ -60,18 +60,20 @@ class Progress:
             width=len(str(self.total)),
             total=self.total,
             student=grade.student,
-            total_points=num(grade.total),
+            total_points=num(grade.final),
             max_points=num(grade.max_total),
             how=MSG_CACHED if cached else f"{grade.seconds:.1f} s",
         )
 
     def step(self, grade: StudentGrade, cached: bool = False) -> None:
+        """One student done: ``grade`` as the gradebook shows it (its ``final`` total,
+        after the teacher's overrides and the late penalty)."""
         self.done += 1
         if self.verbosity == QUIET:
             return
         if self.bar is not None:
             self.bar.set_postfix_str(
-                f"{grade.student}: {num(grade.total)}/{num(grade.max_total)}", refresh=False
+                f"{grade.student}: {num(grade.final)}/{num(grade.max_total)}", refresh=False
             )
             self.bar.update(1)
             return

@@ -62,3 +62,18 @@ def test_cli_quiet_prints_nothing_and_verbose_prints_each_student(tmp_path, caps
     verbose = capsys.readouterr()
     assert verbose.err.count("\n[") + verbose.err.startswith("[") == 2, verbose.err
     assert "s1" in verbose.out and "total" in verbose.out  # the table is printed
+
+
+def test_the_line_gives_the_total_after_the_teachers_override(tmp_path, capsys):
+    # the override is in OUT before the run: the line of s1 must show it, s2 (control) not
+    subs, out = tmp_path / "subs", tmp_path / "out"
+    for name in ("s1", "s2"):
+        samples.write(samples.stub_notebook("bandits"), subs / name / "01_bandits.ipynb")
+    out.mkdir()
+    (out / "overrides.csv").write_text(
+        "student,question,points,reason\ns1,bandits.greedy_probability,1,checked by hand\n"
+    )
+    assert cli_main(["grade", str(subs), "--out", str(out), "--verbose", "--jobs", "1"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("[")]
+    assert any(" s1: 1/" in line for line in lines), lines
+    assert any(" s2: 0/" in line for line in lines), lines
