@@ -34,7 +34,7 @@ class UnknownQuestionIdError(GraderError):
         super().__init__(
             f"unknown question id {qid!r}.{did_you_mean(qid, known)} "
             "Question ids are <topic>.<name>, e.g. 'bandits.epsilon_greedy'; "
-            "`python -m grader grade --help` lists them."
+            "`python -m grader questions` lists them."
         )
         self.qid = qid
 
@@ -74,3 +74,12 @@ class ReleaseError(GraderError):
 
 class ReadableSubmissionsError(GraderError):
     """At the ``uid`` level the submissions folder must not be readable by other users."""
+
+
+class ReadableGraderFilesError(GraderError):
+    """At the ``uid`` level the reference, the grader, its cache and the course secret
+    must not be readable by other users."""
+
+
+class NotGradedError(GraderError):
+    """A command that reads a graded class was given a folder that holds none."""

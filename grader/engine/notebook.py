@@ -2,22 +2,26 @@
 
 :func:`grade_notebook` decides the static statuses first (a stub or a missing
 function is ``not_attempted`` without running anything), runs the rest in two
-workers (the public cases in one, the hidden ones in the other:
-:mod:`grader.engine.shares`), judges every case (:mod:`grader.engine.judge.score`) and says so
-when a failing function calls another graded function that fails too.
+workers (the public cases in one, the hidden ones in the other, and where a question
+has a reproducibility gate a third, the echo: :mod:`grader.engine.shares`), judges
+every case (:mod:`grader.engine.judge.score`) and says so when a failing function
+calls another graded function that fails too.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import re
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
-from grader.engine import shares
-from grader.engine.extract import Extraction, extract
+from grader.engine import guard, profile, shares
+from grader.engine.extract import MSG_LEFT_OUT, Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
-from grader.engine.judge.specs import get_spec, seeds
+from grader.engine.judge.specs import callees, get_spec, seeds
+from grader.engine.judge.specs.base import Spec, _cache_path, run_reference
 from grader.engine.results import NotebookGrade, QuestionGrade
 from grader.engine.sandbox import Sandbox
 
@@ -26,11 +30,22 @@ MSG_MISSING_FN = "not attempted: the notebook defines no function named {name!r}
 MSG_ANSWER_NONE = "not attempted: {name} is still None"
 MSG_ANSWER_MISSING = "not attempted: the notebook has no line {name} = ..."
 MSG_CALLS = "; it calls {callee}, which lost points too: fix that one first"
+MSG_CALLS_ELSEWHERE = (
+    "; it calls {callee} (graded in {notebook}), which lost points there: fix that one first"
+)
 NOTE_BORROWED = (
     "{name} is not defined here (or still a stub): your {name} from {file} (cell {cell}) "
     "was used, as the notebook asks you to paste it"
 )
 MSG_NEEDS_FAILED = "; it needs cell {cell}, line {lineno}, which raised {type}: {message}"
+#: the grader's own CPU seconds for judging one question's results (the reference's
+#: take at most about 2: ``grader/README.md``, "The grader's budget")
+JUDGE_SECONDS = float(os.environ.get("RLGRADER_JUDGE_CPU_SECONDS", "15"))
+MSG_JUDGE_BUDGET = (
+    "error: judging what this question's cases returned took the grader more than "
+    "{seconds:g} s of CPU time (the reference's take about 1 s): return values of "
+    "the size and kind the question asks for"
+)
 
 
 #: cells of statements lent by an earlier notebook are numbered from here (the worker
@@ -99,16 +114,19 @@ def grade_notebook(
     qids: list[str] | None,
     sandbox: Sandbox | None,
     others: Mapping[str, TopicNotebook] | None = None,
+    earlier: Mapping[str, QuestionGrade] | None = None,
 ) -> NotebookGrade:
     """Grade the questions ``qids`` (default: all) of one topic's notebook; ``others``
-    (topic -> notebook) lend the functions of earlier notebooks it calls."""
+    (topic -> notebook) lend the functions of earlier notebooks it calls, ``earlier``
+    (question id -> grade) are the grades of those notebooks, to name a failing callee."""
     questions = [q for q in questions_for(tnb.topic) if qids is None or q.id in qids]
     grades: dict[str, QuestionGrade] = {}
     if tnb.nb is None:
         for q in questions:
             grades[q.id] = empty(q, "not_gradable", tnb.problem or "not gradable")
         return NotebookGrade(tnb.topic, tnb.file, grades, list(tnb.notes))
-    ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
+    with profile.stage("extraction"):
+        ext: Extraction = extract(tnb.nb, [q.name for q in questions_for(tnb.topic)])
     to_run: list[Question] = []
     for q in questions:
         if q.kind == "function":
@@ -145,17 +163,22 @@ def grade_notebook(
             for st in ext.statements
             if not (replaced & set(st["names"]) and _is_stub_statement(ext, st))
         ]
-        public, hidden, where = [], [], {}
+        public, hidden, echo, where = [], [], [], {}
         offset = seeds.offset_for(json.dumps(statements, sort_keys=True, default=str))
         for q in to_run:
-            cases = get_spec(q.id).cases()
+            spec = get_spec(q.id)
+            cases = spec.cases()
             plan = {"qid": q.id, "kind": q.kind, "name": q.name, "cases": [c.plan for c in cases]}
             p_plan, h_plan, where[q.id] = shares.split(plan, cases, offset)
             public.append(p_plan)
             if h_plan is not None:
                 hidden.append(h_plan)
+            pool = _seed_dependent(spec) if where[q.id].gates else []
+            e_plan = shares.echo(plan, where[q.id], offset, pool)
+            if e_plan is not None:
+                echo.append(e_plan)
         limits = {q.id: q.time_limit for q in to_run}
-        p_run, h_run = sandbox.run_apart(statements, public, hidden, limits)
+        p_run, h_run, e_run = sandbox.run_apart(statements, public, hidden, limits, echo=echo)
         notes += _notes_of_run(p_run.notes)  # the hidden worker's notes are never shown
         failed = _failed_statements(ext, p_run.notes)
         for q in to_run:
@@ -165,12 +188,45 @@ def grade_notebook(
                 p_run.questions.get(q.id),
                 h_run.questions.get(q.id),
                 q.time_limit,
+                e_run.questions.get(q.id),
             )
-            grades[q.id] = judge_question(q, run)
+            with profile.stage("judging", q.id):
+                grades[q.id] = judge_within_budget(q, run)
+            callees.name_callees(q.id, grades[q.id])
             _explain_failed_statement(ext, q, grades[q.id], failed)
-    _explain_knock_on(ext, questions, grades)
+    _explain_knock_on(ext, questions, grades, earlier or {})
+    explain_left_out(ext, grades.values())
     ordered = {q.id: grades[q.id] for q in questions}
+    if all(g.status == "passed" for g in ordered.values()):
+        notes = list(tnb.notes)  # what the grader did explains no lost point: say nothing
     return NotebookGrade(tnb.topic, tnb.file, ordered, notes)
+
+
+def judge_within_budget(q: Question, run, seconds: float | None = None) -> QuestionGrade:
+    """:func:`judge_question` under :data:`JUDGE_SECONDS` of the grader's CPU time: what
+    the student's code returned decides how long judging takes, so running out is
+    their question's ``error`` with :data:`MSG_JUDGE_BUDGET`, never the grader's.
+    The expected values are computed first, outside the budget (they are ours)."""
+    seconds = JUDGE_SECONDS if seconds is None else seconds
+    spec = get_spec(q.id)
+    spec.cases()
+    spec.expected()
+    budget = None
+    try:
+        with guard.cpu_budget(seconds) as budget:
+            return judge_question(q, run)
+    except guard.BudgetExceeded as exc:
+        if budget is None or exc.budget is not budget:
+            raise  # an outer budget (the notebook's): ours
+        return empty(q, "error", MSG_JUDGE_BUDGET.format(seconds=seconds))
+
+
+def _seed_dependent(spec: Spec) -> list[int]:
+    """The hidden cases the echo may run (:func:`.seeds.seed_dependent`), cached beside
+    the question's expected values."""
+    path = _cache_path(spec, 0, spec.cases())
+    cache = path.with_name(path.stem + "-seeded.json") if path is not None else None
+    return seeds.seed_dependent(spec, run_reference, cache)
 
 
 def _is_stub_statement(ext: Extraction, st: dict) -> bool:
@@ -214,22 +270,57 @@ def _explain_failed_statement(
             return
 
 
+_UNDEFINED = re.compile(r"name '([A-Za-z_][A-Za-z0-9_]*)' is not defined")
+
+
+def explain_left_out(ext: Extraction, grades) -> None:
+    """Name the left-out statement that binds a name a question failed on (a NameError
+    in one of its cases), with its cell and line; nothing when no question needs it."""
+    binder = {}
+    for lo in ext.left_out:
+        for name in lo.names:
+            binder.setdefault(name, lo)
+    if not binder:
+        return
+    for g in grades:
+        if g.status == "passed":
+            continue
+        texts = [g.message] + [t for c in g.cases for t in (c.message, c.detail)]
+        names = [m.group(1) for t in texts for m in _UNDEFINED.finditer(t or "")]
+        for name in dict.fromkeys(names):
+            if name in binder:
+                lo = binder[name]
+                g.message += MSG_LEFT_OUT.format(
+                    name=name, code=lo.code, cell=lo.cell, lineno=lo.lineno
+                )
+                break
+
+
 def _explain_knock_on(
-    ext: Extraction, questions: list[Question], grades: dict[str, QuestionGrade]
+    ext: Extraction,
+    questions: list[Question],
+    grades: dict[str, QuestionGrade],
+    earlier: Mapping[str, QuestionGrade],
 ) -> None:
-    """Say so when a failing function calls another graded function that fails too."""
-    by_name = {q.name: grades[q.id] for q in questions if q.kind == "function"}
+    """Say so when a failing function calls another graded function that fails too, in
+    this notebook or in an earlier one (named)."""
+    from assignments.questions import NOTEBOOKS, get_question
+
+    lost = ("partial", "failed", "error", "not_attempted", "timeout")
+    by_name = {}
+    for qid, other in earlier.items():
+        q = get_question(qid)
+        if q.kind == "function" and other.status in lost:
+            by_name[q.name] = MSG_CALLS_ELSEWHERE.format(callee=q.name, notebook=NOTEBOOKS[q.topic])
+    for q in questions:
+        if q.kind == "function" and grades[q.id].status in lost:
+            by_name[q.name] = MSG_CALLS.format(callee=q.name)
     for q in questions:
         g = grades[q.id]
         info = ext.functions.get(q.name)
         if info is None or g.status not in ("partial", "failed", "error"):
             continue
         for callee in sorted(info.calls):
-            other = by_name.get(callee)
-            if (
-                callee != q.name
-                and other is not None
-                and other.status in ("partial", "failed", "error", "not_attempted", "timeout")
-            ):
-                g.message += MSG_CALLS.format(callee=callee)
+            if callee != q.name and callee in by_name:
+                g.message += by_name[callee]
                 break

@@ -92,8 +92,10 @@ def test_layout_names_parse_and_reject():
     assert moodle_folder("José García-Núñez") is None
     assert attempt_number("01_bandits (2).ipynb") == 2 and attempt_number("01_bandits.ipynb") == 0
     meta = gradescope_metadata(GRADESCOPE_YML)
-    assert meta["submission_9001"]["name"] == "Zoë Brontë"
-    assert meta["submission_9002"]["sid"] == "1002"  # the first submitter, not the partner
+    assert [m["name"] for m in meta["submission_9001"].submitters] == ["Zoë Brontë"]
+    # a group: every submitter, each with their own id
+    assert [m["sid"] for m in meta["submission_9002"].submitters] == ["1002", "1003"]
+    assert meta["submission_9002"].created_at == "2026-12-01 11:00:00.000000000 -08:00"
 
 
 # ----------------------------------------------------------------------- canvas
@@ -154,8 +156,10 @@ def test_gradescope_export(tmp_path):
     }
     (root / "assignment_77_export.zip").write_bytes(zip_bytes(files))
     subs = by_id(intake.discover_class(root))
-    assert sorted(subs) == ["Ann_Lee_1002", "Zoë_Brontë_1001"]
+    # the group of two: each member under their own id, with the group's files
+    assert sorted(subs) == ["Ann_Lee_1002", "Partner_Person_1003", "Zoë_Brontë_1001"]
     assert subs["Zoë_Brontë_1001"].display_name == "Zoë Brontë"
+    assert subs["Partner_Person_1003"].files[0].data == subs["Ann_Lee_1002"].files[0].data
     # unzipped: the same people
     write(tmp_path / "loose", {k.split("/", 1)[1]: v for k, v in files.items()})
     assert sorted(by_id(intake.discover_class(tmp_path / "loose"))) == sorted(subs)
@@ -238,8 +242,12 @@ def test_grade_a_canvas_download_end_to_end(tmp_path, capsys):
     from grader.engine.report.model import MSG_NOT_GRADED_HEAD
 
     assert MSG_NOT_GRADED_HEAD.format(n=1) in (out / "summary.txt").read_text()
-    feedback = (out / "smithjohn_12345" / "feedback.md").read_text()
-    assert "graded 01_bandits-1.ipynb" in feedback and "01_bandits.ipynb was ignored" in feedback
+    feedback = (out / "students" / "smithjohn_12345" / "feedback.md").read_text()
+    assert "| 01_bandits-1.ipynb |" in feedback  # the file graded, named in the feedback
+    assert any(
+        "graded 01_bandits-1.ipynb" in n and "01_bandits.ipynb was ignored" in n
+        for n in john["notes"]
+    )
 
 
 # ----------------------------------------------------------------------- late policy
@@ -272,7 +280,7 @@ def test_late_policy_from_the_lms_and_from_file_times(tmp_path, capsys):
     assert ann["final"] == round(ann["total"] - ann["penalty"], 4)
     note = [n for n in ann["notes"] if "after the deadline" in n]
     assert note and "(the LMS)" in note[0]
-    assert "after the deadline" in (out / "Ann_Lee_1002" / "feedback.md").read_text()
+    assert "after the deadline" in (out / "students" / "Ann_Lee_1002" / "feedback.md").read_text()
     # the policy is kept: a run without the flags applies it again
     assert cli_main(args) == 0
     assert json.loads((out / "gradebook.json").read_text())["students"]["Ann_Lee_1002"] == ann

@@ -22,9 +22,10 @@ Isolation levels, strongest first (the level used is recorded in the gradebook):
 ``uid``
     No namespaces (e.g. inside Gradescope's container), but root: the worker runs
     as an unprivileged uid in a private 0700 directory (with a private
-    ``hidepid`` ``/proc`` where a mount namespace can be had).  It can read what file
-    permissions let any user read, so the grader's files must not be world
-    readable (``gradescope`` sets that up).
+    ``hidepid`` ``/proc``, private temporary folders and IPC where a mount namespace
+    can be had; a run refuses to start if the uid could read the grader's files).
+    It can read what file permissions let any user read, so the grader's files
+    must not be world readable (``gradescope`` sets that up).
 ``process``
     Neither: a plain subprocess with the limits below, a clean environment, a
     private working directory and an explicit ``sys.path`` without the grader's
@@ -52,8 +53,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from grader.engine import profile
 from grader.engine import worker as worker_package
-from grader.engine.sandbox import apart, cgroups, processes
+from grader.engine.sandbox import apart, cgroups, processes, zygote
 from grader.engine.sandbox.cgroups import NOTE_NONE
 from grader.engine.sandbox.frames import split_frames
 from grader.engine.sandbox.interpreter import stdlib_paths, worker_python
@@ -161,6 +163,8 @@ class Sandbox:
         self._hidden_uid: int | None = None
         self._hidden_uid_lock: int | None = None
         self._closing = threading.RLock()
+        self._zygotes: dict[str, zygote.Zygote] = {}  #: interpreter -> its zygote
+        self.zygote = zygote.wanted()  #: fork workers from a zygote (sandbox/zygote.py)
         self.halted = False  #: set by :meth:`halt`: no worker starts any more
         processes.become_subreaper()
         self.level = level or os.environ.get("RLGRADER_ISOLATION") or self.detect_isolation()
@@ -175,6 +179,7 @@ class Sandbox:
         """Kill every worker still running (with its whole tree) and remove the run
         folder; safe from a signal handler or another thread, and more than once."""
         self.halt()  # each worker's owner still closes its pipe (see _stop)
+        zygote.close_all(self)
         shutil.rmtree(self.run_dir, ignore_errors=True)
         _OWN_RUN_DIRS.discard(self.run_dir)
         with self._closing:  # one close of each lock file, whichever thread is first
@@ -301,7 +306,7 @@ class Sandbox:
             os.mkdir(cwd, 0o700)
             if level == UID:
                 os.chown(cwd, uid, uid)
-                cmd = uid_command(uid, env_argv + python)  # hidepid /proc if it can
+                cmd = uid_command(uid, env_argv + python, keep=str(self.run_dir))
             else:
                 cmd = env_argv + python
         request = {
@@ -319,24 +324,17 @@ class Sandbox:
             if group is not None:
                 cmd = group.join_command(cmd)
         try:
-            proc = subprocess.Popen(
-                cmd,
-                stdin=subprocess.PIPE,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                pass_fds=(write_fd,),
-                start_new_session=True,
-                cwd=str(self.run_dir),
-                env={"PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8"},
-            )
-        except OSError as exc:
+            if self.zygote:
+                name = f"{_slot}-{counter}"
+                proc = zygote.fork_worker(self, level, uid, env, group, write_fd, cwd, name)
+            else:
+                proc = processes.popen_worker(cmd, write_fd, self.run_dir)
+        except BaseException as exc:
             os.close(read_fd)
             if group is not None:
                 group.remove()
-            raise WorkerStartError(f"{cmd[0]} could not be started: {exc}") from None
-        except BaseException:
-            if group is not None:
-                group.remove()
+            if isinstance(exc, OSError):
+                raise WorkerStartError(f"{cmd[0]} could not be started: {exc}") from None
             raise
         finally:
             os.close(write_fd)
@@ -364,6 +362,7 @@ class Sandbox:
             os.close(read_fd)
         if level != NAMESPACE:
             shutil.rmtree(cwd, ignore_errors=True)
+        zygote.tidy(proc)
 
     def _kill(self, proc: subprocess.Popen, level: str) -> None:
         """Kill a live worker's whole tree and sweep what it left (idempotent)."""
@@ -372,6 +371,7 @@ class Sandbox:
         uid = getattr(proc, "uid", None)
         processes.stop_worker(proc, level, uid if level != PROCESS else None)
         if (group := getattr(proc, "cgroup", None)) is not None:
+            profile.worker_rest(proc)  # its exit (and a question cut short), with its start
             group.remove()  # every member, setsid or not, then the folders
         if level == UID and uid is not None:  # no private /tmp here: sweep what it left
             processes.remove_files_of(uid)
@@ -384,10 +384,11 @@ class Sandbox:
         crash (cases that came back are kept): :func:`apart.run_share`."""
         return apart.run_share(self, statements, questions, time_limits, seed, uid)
 
-    def run_apart(self, statements, public, hidden, time_limits, *, seed=0):
+    def run_apart(self, statements, public, hidden, time_limits, *, seed=0, echo=None):
         """``(P, H)``: the ``public`` and the ``hidden`` plans in workers that share
-        nothing writable, at the same time where the level allows: :func:`apart.run_apart`."""
-        return apart.run_apart(self, statements, public, hidden, time_limits, seed)
+        nothing writable, at the same time where the level allows (and ``E``, the
+        ``echo`` plans, if given): :func:`apart.run_apart`."""
+        return apart.run_apart(self, statements, public, hidden, time_limits, seed, echo)
 
     def halt(self) -> None:
         """Kill every live worker and start no more (their owners close their pipes)."""

@@ -6,16 +6,22 @@ plan, and the worker that holds them (``H``) reports nothing but values; the two
 calls of a gate run one in each, so no memo inside one process passes a gate.  The
 two share nothing writable: at the ``namespace`` level each has its own root,
 ``/tmp``, ``/dev/shm`` and working directory (tmpfs in its own mount namespace) and
-its own uid, and they run at the same time; at the ``uid`` level they share the
-machine's ``/tmp``, so they run one after the other as the same uid, with its files
-swept in between (:meth:`Sandbox._kill`); at the ``process`` level (no isolation
-claimed) they run at the same time.  Two workers running at the same time could
+its own uid, and they run at the same time; at the ``uid`` level they run one after
+the other as the same uid, each with private ``/tmp``, ``/var/tmp``, ``/dev/shm`` and
+``/run/lock`` where a mount namespace can be had (:func:`.jail.uid_command`), the uid's
+files in the machine's swept in between (:meth:`Sandbox._kill`); at the ``process``
+level (no isolation claimed) they run at the same time.  Two workers running at the same time could
 still talk through what the machine shares: file locks and watches on the read-only
 binds are refused by the seccomp filter, but the load they put on the CPUs and on
 memory, seen in their own speed and in ``/proc``'s global counters, is a slow
 channel from ``H`` to ``P``; ``RLGRADER_HIDDEN_AFTER_PUBLIC=1`` (:data:`SEQUENTIAL_ENV`)
 closes it by running them one after the other at every level, at about twice a
 notebook's wall time.
+
+A third share, the echo (``E``: some hidden cases again, some with moved seeds, for
+the reproducibility gates, :mod:`grader.engine.shares`), is as hidden as ``H``: it
+runs after ``P`` as ``P``'s uid (beside ``H`` at ``namespace``), after ``H`` where the
+shares run one after the other.
 """
 
 from __future__ import annotations
@@ -94,6 +100,12 @@ def run_share(
         )
         done = [q for q in todo if q["qid"] in result.questions]
         todo = [q for q in todo if q["qid"] not in result.questions]
+        if result.budget.exceeded:  # the share's later questions are not run at all
+            for q in todo:
+                result.questions[q["qid"]] = QuestionRun(
+                    q["qid"], ended="crash", detail=result.budget.exceeded
+                )
+            break
         if ended in ("setup_timeout", "setup_crash"):
             for q in todo:
                 result.questions[q["qid"]] = QuestionRun(
@@ -118,15 +130,27 @@ def run_apart(
     hidden: list[dict],
     time_limits: dict[str, float],
     seed: int,
-) -> tuple[SessionResult, SessionResult]:
+    echo: list[dict] | None = None,
+) -> tuple[SessionResult, ...]:
     """The public share and the hidden share, each in workers of its own (see the
-    module docstring for what they share at each level); ``(P, H)``."""
+    module docstring for what they share at each level); ``(P, H)``, or ``(P, H, E)``
+    when ``echo`` (a list, maybe empty) is given."""
+
+    def echo_of() -> tuple[SessionResult, ...]:
+        if echo is None:
+            return ()
+        if not echo:
+            return (SessionResult({}),)
+        return (run_share(sandbox, statements, echo, time_limits, seed, None),)
+
     if not hidden:
-        return run_share(sandbox, statements, public, time_limits, seed, None), SessionResult({})
+        p = run_share(sandbox, statements, public, time_limits, seed, None)
+        return (p, SessionResult({}), *echo_of())
     if sandbox.level == "uid" or one_after_the_other():  # see the module docstring
         p = run_share(sandbox, statements, public, time_limits, seed, None)
         uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
-        return p, run_share(sandbox, statements, hidden, time_limits, seed, uid)
+        h = run_share(sandbox, statements, hidden, time_limits, seed, uid)
+        return (p, h, *echo_of())
     uid = sandbox.hidden_uid if sandbox.level == "namespace" else None
     box: dict[str, Any] = {}
     share = Share()
@@ -142,14 +166,15 @@ def run_apart(
     # and no H runs for a notebook whose P could not)
     try:
         p = run_share(sandbox, statements, public, time_limits, seed, None, Share(thread.start))
+        if thread.ident is None:
+            thread.start()
+        e = echo_of()  # as P's uid, P's worker gone; beside H
     except BaseException:
         share.stop(sandbox)  # the hidden worker is killed, its thread ends
         if thread.ident is not None:
             thread.join(JOIN_SECONDS)
         raise
-    if thread.ident is None:
-        thread.start()
     thread.join()
     if "error" in box:
         raise box["error"]
-    return p, box["result"]
+    return (p, box["result"], *e)

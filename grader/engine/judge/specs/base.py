@@ -35,6 +35,7 @@ from assignments.selfcheck import messages as selfcheck_messages
 from grader.engine import worker
 from grader.engine.judge import check, secret
 from grader.engine.judge.codec import EnvArg, RngArg, decode, encode_arg
+from grader.engine.judge.specs.callees import watching
 
 #: Mixed into every hidden seed.  Changing it changes every hidden case.
 HIDDEN_SALT = 0x5EED_2024_C0DE
@@ -252,6 +253,32 @@ def unchanged_judge(
     return judge
 
 
+MSG_NOT_IN_PLACE = (
+    "the table passed in was not updated: the docstring asks for the update in place "
+    "(Q[s, a] += ...), and callers rely on it"
+)
+REASON_NOT_IN_PLACE = "did not update its input in place"
+HINT_IN_PLACE = "change Q itself (Q[s, a] += ...) instead of a copy, then return it"
+
+
+def in_place_judge(compare: Callable[[Any, Any], check.Verdict]) -> Judge:
+    """The returned value, and the first argument as the call left it, must both be the
+    expected table: "in place; returns Q" (``call(..., check_unchanged=True)``)."""
+
+    def judge(outcome: Outcome, expected: Any) -> check.Verdict:
+        if not outcome.ok:
+            return check.raised(outcome.error or {})
+        v = compare(outcome.value, expected)
+        after = outcome.extra.get("args_after") if isinstance(outcome.extra, dict) else None
+        if isinstance(after, list) and after and compare(after[0], expected).passed:
+            return v
+        m = check.fail(MSG_NOT_IN_PLACE, REASON_NOT_IN_PLACE, hint=HINT_IN_PLACE)
+        v.label, m.label = "result", "in place"
+        return check.combine([(1.0, v), (1.0, m)])
+
+    return judge
+
+
 # --------------------------------------------------------------------------- specs
 @dataclass
 class Spec:
@@ -276,9 +303,13 @@ class Spec:
 
     def cases(self, variant: int = 0) -> list[Case]:
         """The question's cases, without any hidden case whose input is a public one
-        (:func:`without_known_inputs`)."""
+        (:func:`without_known_inputs`), each watching the graded callees of the question
+        (:mod:`.callees`)."""
         if variant not in self._cases:
-            self._cases[variant] = without_known_inputs(self.build(variant))
+            cases = without_known_inputs(self.build(variant))
+            for case in cases:  # a graded callee's mistake is charged in its own question
+                watching(self.qid, case)
+            self._cases[variant] = cases
         return self._cases[variant]
 
     def expected(self, variant: int = 0) -> list[Any]:

@@ -41,6 +41,16 @@ def random_dynamics(rng: np.random.Generator, S: int, A: int, K: int):
     return p, np.round(rng.normal(size=K) * 3, 2)
 
 
+def random_mdp(rng: np.random.Generator, S: int, A: int):
+    p, rewards = random_dynamics(rng, S, A, 3)
+    P = p.sum(axis=-1)
+    weighted = np.einsum("uvwi,i->uvw", p, rewards)
+    R = np.divide(weighted, P, out=np.zeros_like(P), where=P > 0)
+    P[-1] = 0.0  # the last state is terminal
+    R[-1] = 0.0
+    return P, R
+
+
 def _dynamics_cases(qid: str, variant: int, with_rewards: bool, name: str) -> list[Case]:
     judge = vj(lambda g, w: check.close_array(g, w, name=name, **ARRAY_TOL))
     # the lecture-style public example: 2 states, 2 actions, rewards (-1, +10)
@@ -147,13 +157,29 @@ def _sample_cases(qid: str, variant: int) -> list[Case]:
     rng = hidden_rng(qid, variant)
     for n in (1, 7, 40):
         samples = [int(v) for v in rng.integers(18, 30, size=n)]
-        cases.append(Case("hidden", call(samples), judge, hidden_label=f"{n} samples"))
+        label = f"{n} sample" + ("s" if n != 1 else "")
+        cases.append(Case("hidden", call(samples), judge, hidden_label=label))
     cases.append(
         Case(
             "hidden",
             call([float(v) for v in np.round(rng.normal(size=9), 2)]),
             judge,
             hidden_label="9 float samples",
+        )
+    )
+    # "a list or an array": int arrays, as the notebook's own survey passes them (a mean
+    # kept in the array's int type, statistics.mean's, would be truncated)
+    for n in (5, 11):
+        ints = rng.integers(18, 30, size=n)
+        while float(ints.mean()).is_integer():
+            ints = rng.integers(18, 30, size=n)
+        cases.append(Case("hidden", call(ints), judge, hidden_label=f"an int array of {n} samples"))
+    cases.append(
+        Case(
+            "hidden",
+            call(np.round(rng.normal(size=6), 2)),
+            judge,
+            hidden_label="a float array of 6 samples",
         )
     )
     return cases

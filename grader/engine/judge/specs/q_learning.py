@@ -23,7 +23,7 @@ import numpy as np
 from assignments.selfcheck.spec import Property
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import stats, traces
+from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
     Case,
     Outcome,
@@ -32,27 +32,17 @@ from grader.engine.judge.specs.base import (
     gate_case,
     hidden_rng,
     hidden_seed,
+    in_place_judge,
     sequence,
 )
 from grader.engine.judge.specs.base import value_judge as vj
-from grader.engine.judge.specs.model_based import random_dynamics
+from grader.engine.judge.specs.model_based import random_mdp
 from grader.engine.judge.specs.public import grader_arg, selfcheck_public
 
 VI_TOL = {"rtol": 1e-5, "atol": 1e-5}
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
-GREEDY_TOL = 1e-9  #: actions whose Q is within this of the max count as greedy
 #: how far below the optimum the greedy policy's start value may be
 OPTIMAL_SLACK = {"CliffWalking-v1": 1e-6}
-
-
-def random_mdp(rng: np.random.Generator, S: int, A: int):
-    p, rewards = random_dynamics(rng, S, A, 3)
-    P = p.sum(axis=-1)
-    weighted = np.einsum("uvwi,i->uvw", p, rewards)
-    R = np.divide(weighted, P, out=np.zeros_like(P), where=P > 0)
-    P[-1] = 0.0  # the last state is terminal
-    R[-1] = 0.0
-    return P, R
 
 
 def _q_value_iteration(variant: int) -> list[Case]:
@@ -109,7 +99,7 @@ def _argmax_compare(got, Q: np.ndarray) -> check.Verdict:
             best = np.flatnonzero(Q[s] == Q[s].max()).tolist()
             return check.fail(
                 f"state {s}: action {a} is not greedy (greedy: {best}, Q[{s}] = {check.fmt(Q[s])})",
-                check.REASON_VALUE,
+                "an action that is not greedy",
             )
     return check.ok(message="an argmax action in every state")
 
@@ -228,23 +218,14 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
                 hidden_label=f"30 random transitions on a {S}x{A} table, gamma = {gamma}",
             )
         )
+        # "in place": the table passed in is the one updated (a caller relies on it)
+        one = call(Q0, *steps_of(trans[:1], alpha, gamma)[0], check_unchanged=True)
+        same_q = in_place_judge(lambda g, w: check.close_array(g, w, name="Q", **EXACT))
+        cases.append(Case("hidden", one, same_q, hidden_label=f"one update of a {S}x{A} table"))
     return cases
 
 
 # ------------------------------------------------------------------------ learning
-def epsilon_greedy_probe(trace: traces.Trace, Q_before: list[np.ndarray], eps: float):
-    """Per step: was the action greedy, and with which probability epsilon-greedy is."""
-    if not trace.steps:  # (the replays give one row per step)
-        return [], []
-    rows = np.asarray(Q_before, dtype=float)  # all steps at once: a row per step
-    acts = np.fromiter((st[1] for st in trace.steps), dtype=np.int64, count=len(trace.steps))
-    greedy = rows >= rows.max(axis=1, keepdims=True) - GREEDY_TOL
-    g = greedy.sum(axis=1)
-    flags = greedy[np.arange(len(acts)), acts].tolist()
-    probs = ((1 - eps) + eps * g / rows.shape[1]).tolist()
-    return flags, probs
-
-
 def learning_judge(
     env: EnvArg,
     n: int,
@@ -255,9 +236,14 @@ def learning_judge(
     rule: str,
     value_check: str | None,
 ):
+    caller = "q_learning.q_learning" if rule == "Q-learning" else "q_learning.sarsa"
+
     def judge(outcome: Outcome, expected) -> check.Verdict:
         if not outcome.ok:
-            return check.raised(outcome.error or {})
+            credit = None
+            if traces.stopped_by_grader(outcome.extra):
+                credit = callee_runs.stopped(caller, outcome, env, alpha, gamma, eps, rule)
+            return credit or check.raised(outcome.error or {})
         trace = traces.get_trace(outcome.extra)
         if isinstance(trace, check.Verdict):
             return trace
@@ -281,6 +267,7 @@ def learning_judge(
             ]
         first = replays[0]()
         parts = []
+        link = None
         v = traces.table_verdict(outcome.value, first[0], "Q", rule, len(trace.steps))
         v.label = "update rule"
         parts.append((3.0, v))
@@ -290,8 +277,14 @@ def learning_judge(
         if own is None:
             v = traces.not_judged()
         else:
-            flags, probs = epsilon_greedy_probe(trace, own[0], eps)
+            flags, probs = callee_runs.epsilon_greedy_probe(trace, own[0], eps)
             v = traces.greedy_rate(trace, flags, probs, eps)
+            if not v.passed:  # the run took what its epsilon_greedy answered: its mistake
+                actions = [st[1] for st in trace.steps]
+                link = callee_runs.followed(
+                    caller, outcome.extra, actions, own[0], eps, len(trace.resets)
+                )
+                v = callees.credited(link) if link is not None else v
             if own[1]:
                 v.message += traces.MSG_OWN_TABLES
         v.label = "behaviour"
@@ -302,6 +295,8 @@ def learning_judge(
         if value_check is not None:
             slack = OPTIMAL_SLACK.get(env.env_id, 0.0) if value_check == "optimal" else 1e9
             v = traces.greedy_policy_check(outcome.value, env, gamma, slack)
+            if not v.passed and link is not None:  # explored as its callee chose
+                v = callees.credited(link)
             v.label = "greedy policy"
             parts.append((2.0, v))
         return check.combine(parts)
