@@ -391,3 +391,24 @@ def test_the_grader_charges_a_review_mistake_in_its_question(review_book, mistak
     book, owners = review_book
     question = book["students"][owners[mistake.name]]["questions"][mistake.qid]
     assert question["points"] < get_question(mistake.qid).points, question
+
+
+def test_a_failing_list_or_table_is_shown_whole_with_the_differing_entries_marked():
+    from assignments.selfcheck.compare import compare
+    from assignments.selfcheck.marked import ROWS_LEFT_OUT
+
+    shifted = compare([0.72, 0.8, 0.88, 0.96, 1.0], [0.8, 0.88, 0.96, 1.0, 0.0], path="G")
+    assert shifted.expected == "[0.72, 0.8, 0.88, 0.96, 1.0]"
+    assert shifted.got == "[>0.8<, >0.88<, >0.96<, >1.0<, >0.0<]"
+    same_but_one = compare({"A": 1.0, "B": 2.0}, {"A": 1.0, "B": 3.0}, path="V")
+    assert same_but_one.got == "{'A': 1.0, 'B': >3.0<}"  # the equal entries unmarked
+    Q = np.zeros((48, 4))
+    wrong = Q.copy()
+    wrong[3, 1] = 1.0
+    table = compare(Q, wrong, path="Q")
+    assert table.got.splitlines() == [
+        "row 3: [0.0, >1.0<, 0.0, 0.0]",
+        ROWS_LEFT_OUT.format(n=47, s="s"),
+    ]
+    assert table.expected.splitlines()[0] == "row 3: [0.0, 0.0, 0.0, 0.0]"
+    assert compare(0.5, 0.6).got == "0.6"  # a single number as it is
