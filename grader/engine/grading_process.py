@@ -17,7 +17,7 @@ import signal
 from pathlib import Path
 from typing import Any
 
-from grader.engine import canary, guard, kept, outdir, report
+from grader.engine import canary, guard, kept, outdir, profile, report
 from grader.engine.intake import Submission
 from grader.engine.sandbox import Sandbox, WorkerStartError, set_slot
 from grader.engine.student import grade_submission
@@ -114,10 +114,10 @@ def _grade_guarded(sub: Submission, qids: list[str], key: str, out: str) -> dict
             grade.isolation = _CONFIG["level"]
             return grade.to_dict()  # no feedback, no state: the next run grades them again
         grade.isolation = _CONFIG["level"]
-        with guard.cpu_budget():
+        with guard.cpu_budget(), profile.stage("reports"):
             report.write_feedback(Path(out), grade)
         kept.write_kept(out, sub)  # for the similarity report; costs no grade
-    except Exception as exc:  # noqa: BLE001 -- ours, whatever it is: this student only
+    except guard.GUARDED as exc:  # ours, whatever it is: this student only
         close_sandbox()  # whatever state it was left in: the next student gets a fresh one
         guard.log_failure(out, sub.student, sub.source, "the submission", exc)
         grade = canary.grader_error_grade(sub, qids, key, guard.describe(exc, "the submission"))

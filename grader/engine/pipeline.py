@@ -44,6 +44,7 @@ from grader.engine import (
     merge,
     outdir,
     overrides,
+    profile,
     report,
 )
 from grader.engine.canary import refuse_readable_submissions, refuse_silent_fallback, run_canary
@@ -117,7 +118,8 @@ def grade_class(
         qids = select_questions(only)
         if late_policy is not None:
             late.parse_deadline(late_policy[0])  # refused before anything is written
-        intake = discover_class(submissions, out)  # refuses an OUT inside SUBMISSIONS
+        with profile.stage("intake"):
+            intake = discover_class(submissions, out)  # refuses an OUT inside SUBMISSIONS
         prior = merge.Prior.load(out) if (only or students) else None
         subs = merge.select_students(intake.submissions, students)
         if force:
@@ -203,7 +205,8 @@ class _Run:
         config = {"hidden": hidden, "level": self.level, "parent": os.getpid()}
         if self.todo:
             run_canary(self.probe)
-            prepare(qids)
+            with profile.stage("reference (once per course)"):
+                prepare(qids)
             self.isolation_notes.append(self.probe.limits_note)  # known once a worker ran
         self.isolation_notes += [n for n in [proc_note(self.level)] if n]
         if not self.todo:  # nothing ran: what the jail could do is what the last run said

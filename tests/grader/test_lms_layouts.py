@@ -259,14 +259,15 @@ def test_a_damaged_latest_upload_is_said_so_and_the_graded_file_named(tmp_path):
     (sub,) = intake.discover(write(tmp_path / "s", files))
     t = intake.match_topics(sub)["bandits"]
     assert t.file == "01_bandits.ipynb" and t.nb is not None
-    (note,) = [n for n in t.notes if n.startswith("your latest upload")]
+    # on the submission as a whole: the feedback shows it even at full marks
+    (note,) = [n for n in sub.notes if n.startswith("your latest upload")]
     assert "01_bandits-1.ipynb" in note and "graded 01_bandits.ipynb, an earlier upload" in note
     # the control: a readable latest upload is graded, with no such note
     files["doejane_99999_70002_01_bandits-1.ipynb"] = done()
     (sub,) = intake.discover(write(tmp_path / "t", files))
     t = intake.match_topics(sub)["bandits"]
     assert t.file == "01_bandits-1.ipynb"
-    assert not [n for n in t.notes if n.startswith("your latest upload")]
+    assert not [n for n in sub.notes + t.notes if n.startswith("your latest upload")]
 
 
 def test_late_without_a_recorded_time_invents_no_penalty(tmp_path):
@@ -283,9 +284,11 @@ def test_late_without_a_recorded_time_invents_no_penalty(tmp_path):
     late.save_policy(tmp_path, "2026-12-01T23:59+01:00", 10.0, "day")
     (g,) = late.apply_and_write(tmp_path, [StudentGrade("a", "k", dict(q), late=True)])
     assert g.penalty == 2.0 and "2026-12-03T00:59+01:00" in g.notes[-1]
-    # a forged year 9999 is no time at all, never a crash
+    # a forged year 9999 is no time at all, never a crash; nor a penalty invented
     forged = StudentGrade("b", "k", dict(q), submitted_at=253402300799.0 + 86340)
-    assert late.penalty_of(forged, policy) == (0.0, "")
+    assert late.penalty_of(forged, policy) == (0.0, late.NOTE_TIME_UNKNOWN)
+    on_time = StudentGrade("c", "k", dict(q), late=False)  # Canvas: not marked late
+    assert late.penalty_of(on_time, policy) == (0.0, "")
 
 
 def test_summary_and_table_say_incomplete_late_and_final(tmp_path):
@@ -337,3 +340,26 @@ def test_a_long_name_is_cut_never_the_lms_id(tmp_path):
     ids = sorted(s.student for s in subs)
     assert [i.rsplit("_", 1)[1] for i in ids] == ["12345", "22222"]
     assert all(len(i) <= intake.read.MAX_ID for i in ids)
+
+
+def test_a_gradescope_submission_without_its_folder_is_still_a_person(tmp_path):
+    files = {k: v for k, v in DOWNLOADS["gradescope"].items() if "9002" not in k}
+    found = intake.discover_class(place(tmp_path / "s", files, "zip"))
+    assert sorted(s.student for s in found.submissions) == sorted(PEOPLE["gradescope"])
+    assert [s.files for s in found.submissions if s.lms_id == "1003"] == [[]]
+
+
+def test_a_late_upload_that_is_a_zip_keeps_the_lms_late_marker(tmp_path):
+    """The unpacking of a person's zip keeps what the LMS said of it (LATE), and gives
+    it no time of its own (its members dated 2001 count for nothing)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr(zipfile.ZipInfo("01_bandits.ipynb", date_time=(2001, 1, 1, 0, 0, 0)), done())
+    files = {
+        "doejane_LATE_99999_70001_hw.zip": buf.getvalue(),
+        "smithjohn_12345_70002_hw.zip": buf.getvalue(),  # the control: not marked late
+    }
+    subs = {s.lms_id: s for s in intake.discover(place(tmp_path / "s", files, "zip"))}
+    assert (subs["99999"].late, subs["99999"].submitted_at) == (True, None)
+    assert (subs["12345"].late, subs["12345"].submitted_at) == (False, None)
+    assert intake.match_topics(subs["99999"])["bandits"].nb is not None
