@@ -218,6 +218,13 @@ def fork_worker(sandbox, level, uid, env, group, write_fd, cwd, name) -> ZygoteP
         "cgroup_procs": [str(p) for p in group.procs_files] if group is not None else [],
         "proc_option": jail.proc_option()[0] if level == jail.UID else "",
     }
+    if level == jail.UID:  # private temporary folders and IPC, as jail.uid_command builds
+        header |= {
+            "ipc": jail.private_ipc(),
+            "private_tmp": sorted(jail.PRIVATE_TMP.items()),
+            "tmpfs_inodes": jail.TMPFS_INODES,
+            "keep": str(sandbox.run_dir),
+        }
     if level == jail.NAMESPACE:
         script = sandbox.run_dir / f"jail-{name}.sh"
         text = jail.namespace_script(

@@ -43,6 +43,7 @@ CLONE_NEWNS, CLONE_NEWCGROUP, CLONE_NEWUTS = 0x00020000, 0x02000000, 0x04000000
 CLONE_NEWIPC, CLONE_NEWPID, CLONE_NEWNET = 0x08000000, 0x20000000, 0x40000000
 NAMESPACES = CLONE_NEWNS | CLONE_NEWNET | CLONE_NEWPID | CLONE_NEWIPC | CLONE_NEWUTS
 MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REC, MS_PRIVATE = 2, 4, 8, 0x4000, 0x40000
+MS_BIND = 0x1000
 PR_SET_PDEATHSIG, PR_CAPBSET_DROP, PR_SET_NO_NEW_PRIVS = 1, 24, 38
 PR_CAP_AMBIENT, PR_CAP_AMBIENT_CLEAR_ALL = 47, 4
 #: the descriptor a forked worker's result pipe gets (``--fd``)
@@ -128,16 +129,37 @@ def _enter(header: dict) -> None:
             sys.stderr.write(done.stderr.decode(errors="replace")[-2000:])
             os._exit(125)
     elif level == "uid" and header.get("proc_option"):
-        _check(_libc.unshare(CLONE_NEWNS), "unshare")
+        _check(_libc.unshare(CLONE_NEWNS | (CLONE_NEWIPC if header.get("ipc") else 0)), "unshare")
         _mount("none", "/", None, MS_REC | MS_PRIVATE, None)
         opts = f"{header['proc_option']}"
         _mount("proc", "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC, opts)
+        _private_tmp(header)
     if level != "process":
         drop_privileges(int(uid))
         _libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)  # the uid change cleared it
     os.environ.clear()
     os.environ.update(header["env"])
     os.chdir(header.get("start_dir", "/"))
+
+
+def _private_tmp(header: dict) -> None:
+    """At ``uid``: an empty tmpfs over each of the machine's world-writable folders
+    (``header["private_tmp"]``, as ``jail.PRIVATE_TMP``), the run folder (``keep``, which
+    may sit in ``/tmp``) bound back where it was."""
+    places = [(f, int(n)) for f, n in header.get("private_tmp", ())]
+    keep = header.get("keep") or ""
+    held = None
+    if keep and any(keep.startswith(f + "/") for f, _ in places):
+        held = os.open(keep, os.O_RDONLY | os.O_DIRECTORY)  # holds it under the tmpfs
+    inodes = int(header.get("tmpfs_inodes", 8192))
+    for folder, size in places:
+        if os.path.isdir(folder) and not os.path.islink(folder):
+            data = f"size={size},nr_inodes={inodes},mode=1777"
+            _mount("tmpfs", folder, "tmpfs", MS_NOSUID | MS_NODEV, data)
+    if held is not None:
+        os.makedirs(keep, exist_ok=True)
+        _mount(f"/proc/self/fd/{held}", keep, None, MS_BIND, None)
+        os.close(held)
 
 
 def _child(header: dict, fds: list[int], control: socket.socket) -> None:
