@@ -237,11 +237,13 @@ def _carried(tmp: Path, *isolation: str) -> tuple[str, set[int]]:
 def test_notebook_01s_hidden_worker_leaves_nothing_for_notebook_02s_public_one(tmp_path):
     text, leaked = _carried(tmp_path)
     assert leaked == set(), sorted(leaked)
-    assert "CARRIED" not in text  # not even the public seeds of 01's own public worker
+    # not even the public seeds of 01's own public worker (the message, not the source,
+    # which OUT may quote)
+    assert not re.search(r"CARRIED \[", text)
 
 
 def test_control_at_the_process_level_the_hidden_seeds_are_carried(tmp_path):
     """Without the jail (the process level, where every worker is the grader's user on
     the machine's own folders), the same student prints 01's hidden seeds in 02."""
     text, leaked = _carried(tmp_path, "--isolation", "process")
-    assert "CARRIED" in text and leaked, "the channel itself did not work"
+    assert re.search(r"CARRIED \[", text) and leaked, "the channel itself did not work"
