@@ -46,7 +46,7 @@ from grader.engine.report.roster import (
     quote,
     read_roster,
 )
-from grader.engine.report.text import CsvWriter
+from grader.engine.report.text import CsvWriter, html_comment
 from grader.errors import GraderError
 
 __all__ = ["MSG_BAD_ROSTER", "RosterError", "read_roster"]
@@ -189,9 +189,10 @@ def _cell(points: float, decimal_comma: bool) -> str:
 
 
 def _comment(s: dict | None, sid: str | None = None) -> str:
+    """Moodle stores its feedback comment as HTML: every character of it is text."""
     if s is None:
-        return NOTE_NO_SUBMISSION
-    return short_comment(s, sid)
+        return html_comment(NOTE_NO_SUBMISSION)
+    return html_comment(short_comment(s, sid))
 
 
 # ----------------------------------------------------------------------- canvas

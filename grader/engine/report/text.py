@@ -12,8 +12,16 @@ field can be forgotten:
 * :func:`plain`: one line without control characters (ANSI escapes, bells, NUL,
   carriage returns, the C1 range): a line of ``summary.txt`` or of the terminal
   cannot move the cursor, clear the screen, recolour or overwrite what it follows;
+  and every Unicode format character (category Cf: the bidi overrides and
+  isolates U+202A..U+202E and U+2066..U+2069, zero-width U+200B..U+200D, U+FEFF,
+  tags...) shown as ``<U+202E>``, so that nothing reorders or hides what a teacher
+  reads (every output but ``gradebook.json``, where they stay as data);
 * :func:`md_inline`: the same line, and it starts no Markdown block (no heading,
-  quote, list, fence or table row), opens no HTML tag and no code span;
+  quote, list, fence or table row), opens no HTML tag, no code span, no link
+  and no image (the ``]`` of ``[text](url)``, ``![](url)``, ``[text][ref]`` and the
+  ``[`` of a leading ``[ref]: url`` escaped);
+* :func:`html_comment`: a comment an LMS stores as HTML (Moodle's feedback
+  comment): one plain line, HTML escaped;
 * :func:`md_code`: an inline code span that no backtick inside can close;
 * :func:`md_block`: a fenced block that no line inside can close;
 * :func:`json_text`: ``gradebook.json`` with the controls ``json`` leaves raw escaped.
@@ -26,8 +34,10 @@ construction, not by a list of fields.
 from __future__ import annotations
 
 import csv
+import html
 import json
 import re
+import unicodedata
 
 from markupsafe import Markup
 
@@ -37,12 +47,24 @@ _CONTROLS = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
 _ANSI = re.compile(r"\x1b(?:\[[0-?]*[ -/]*[@-~]|\][^\x07\x1b]*(?:\x07|\x1b\\)?|[@-Z\\-_])")
 #: what a spreadsheet reads as the start of a formula
 FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "\n")
-#: a line that starts a Markdown block: heading, quote, list, fence, table, setext, HTML
+#: a line that starts a Markdown block: heading, quote, list, fence, table, setext, HTML,
+#: a link reference definition (``[ref]: url`` makes every ``[ref]`` a link)
 #: (digits only with the dot or parenthesis and the space of a list item: ``0.5`` is text)
-_BLOCK_START = re.compile(r"^(?:[#>*+=|~:-]|\d+(?=[.)](?:\s|$)))")
+_BLOCK_START = re.compile(r"^(?:[#>*+=|~:\[-]|\d+(?=[.)](?:\s|$)))")
 #: characters escaped in Markdown text (HTML, code spans, the escape itself, table cells)
-_MD_ESCAPES = {"\\": "\\\\", "`": "\\`", "|": "\\|", "&": "&amp;", "<": "&lt;", ">": "&gt;"}
+_MD_ESCAPES = {
+    "\\": "\\\\",
+    "`": "\\`",
+    "|": "\\|",
+    "&": "&amp;",
+    "<": "&lt;",
+    ">": "&gt;",
+}
 _MD_CHAR = re.compile("|".join(re.escape(c) for c in _MD_ESCAPES))
+#: the bracket that closes a link's or an image's text: ``](url)``, ``][ref]`` (and
+#: ``] (url)``, ``] [ref]`` as older renderers allow); escaped, no link is formed,
+#: while ``V['B']`` or ``Q[2, 1]: ...`` stay as written
+_LINK_CLOSE = re.compile(r"\](?=[ \t]*[(\[])")
 
 
 class Safe(str):
@@ -54,9 +76,32 @@ def _text(value: object) -> str:
     return s.encode("utf-8", "replace").decode("utf-8")  # lone surrogates become '?'
 
 
+#: a run of characters of which some may be format characters (the fast path skips
+#: text that holds none of the ranges they come from)
+_MAYBE_FORMAT = re.compile(
+    r"[\u00ad\u0600-\u0605\u061c\u06dd\u070f\u0890-\u08e2\u180e"
+    r"\u200b-\u200f\u202a-\u202e\u2060-\u206f\ufeff\ufff9-\ufffb"
+    r"\U000110bd-\U000110cd\U00013430-\U0001343f\U0001bca0-\U0001bca3"
+    r"\U0001d173-\U0001d17a\U000e0001-\U000e007f]"
+)
+
+
+def show_format(value: object) -> str:
+    """Every Unicode format character (category Cf) of ``value`` as ``<U+XXXX>``: a
+    right-to-left override or a zero-width space is seen, never obeyed or hidden."""
+    s = _text(value)
+    return _MAYBE_FORMAT.sub(
+        lambda m: (
+            f"<U+{ord(m.group()):04X}>" if unicodedata.category(m.group()) == "Cf" else m.group()
+        ),
+        s,
+    )
+
+
 def strip_controls(value: object, keep_newlines: bool = False) -> str:
-    """``value`` without ANSI sequences and control characters (newlines kept if asked)."""
-    s = _ANSI.sub("", _text(value))
+    """``value`` without ANSI sequences and control characters (newlines kept if asked),
+    its format characters shown (:func:`show_format`)."""
+    s = show_format(_ANSI.sub("", _text(value)))
     if not keep_newlines:
         s = s.replace("\r\n", "\n")
         return _CONTROLS.sub("", s.replace("\n", " ").replace("\t", " "))
@@ -97,12 +142,19 @@ def md_inline(value: object) -> str:
         return str(value)
     s = " ".join(strip_controls(value).split())
     s = _MD_CHAR.sub(lambda m: _MD_ESCAPES[m.group()], s)
+    s = _LINK_CLOSE.sub(r"\\]", s)
     m = _BLOCK_START.match(s)
     if m is None:
         return s
     if s[0].isdigit():  # "1. x" -> "1\\. x": a digit cannot be escaped, its dot can
         return s[: m.end()] + "\\" + s[m.end() :]
     return "\\" + s
+
+
+def html_comment(value: object) -> str:
+    """A comment an LMS stores and shows as HTML (Moodle's "Feedback comments"): one
+    plain line, its HTML escaped (a file name ``<img src=x onerror=...>`` is text)."""
+    return html.escape(plain(value), quote=False)
 
 
 def md_code(value: object) -> Safe:

@@ -445,3 +445,117 @@ def test_student_text_in_a_case_line_opens_no_block_of_its_own(value):
     assert not re.search(r"<(blockquote|pre|script|b|table|ol|hr)\b", html), html
     # one case: one item with its three sub-items (expected, got, hint), nothing else
     assert html.count("<li>") == 4 and html.count("<ul>") == 2, html
+
+
+# --------------------------------------------------------------------------- links, HTML, Cf
+LINKS = [  # what would become a link or a remote image where Markdown is rendered
+    "see [the answer](http://evil.example/a)",
+    "![](http://evil.example/pixel.png)",
+    "![x](data:image/png;base64,AAAA)",
+    "[click] (javascript:alert(1))",
+    "[a][1] and [1]: http://evil.example",
+    "[1]: http://evil.example",
+    "x](http://evil.example) [y",
+]
+#: brackets as the grader's messages and honest values hold them: kept as written
+HONEST_BRACKETS = ["V['B']: expected 0.4, got [1, 2]", "Q[2, 1]: expected 0.5", "array([0.1, 0.2])"]
+
+
+@pytest.mark.parametrize("value", LINKS)
+def test_student_text_in_markdown_makes_no_link_and_no_image(value):
+    line = text.md_inline(value)
+    # at a line's start too (a note's list item), where ``[1]: url`` would define [1]
+    html = _rendered(f"- **FAIL** case 1 -- {line}\n- {line}\n\n{line}\n\n[1] and [a]\n")
+    assert "<a " not in html and "<img" not in html, html
+
+
+@pytest.mark.parametrize("value", HONEST_BRACKETS)
+def test_brackets_of_honest_text_are_kept_as_written(value):
+    assert text.md_inline(value) == value
+    assert value in _rendered(f"- {text.md_inline(value)}\n").replace("&#x27;", "'")
+
+
+def _tags(markup: str) -> list[str]:
+    import html.parser
+
+    found: list[str] = []
+
+    class Tags(html.parser.HTMLParser):
+        def handle_starttag(self, tag, attrs):
+            found.append(tag)
+
+    Tags().feed(markup)
+    return found
+
+
+HOSTILE_HTML = [
+    "<a href=javascript:alert(1)>01_bandits.ipynb</a>",
+    "<img src=x onerror=alert(1)>.ipynb",
+    '"><script>alert(1)</script>',
+    "<svg/onload=alert(1)>",
+]
+
+
+@pytest.mark.parametrize("value", HOSTILE_HTML)
+def test_an_lms_comment_holds_no_html_of_the_students(value):
+    from grader.engine.report import export
+
+    q = {"points": 0.0, "max_points": 1.0, "status": "failed", "message": value}
+    q["cases"] = [{"label": value, "public": False, "score": 0.0, "message": value}]
+    entry = {
+        "questions": {"bandits.greedy_probability": q},
+        "notebooks": {"bandits": value},
+        "notes": [value],
+        "name": value,
+    }
+    comment = export._comment(entry, "ann")
+    assert _tags(comment) == [] and "<" not in comment
+    assert html_unescaped(text.html_comment(value)) == value  # what Moodle shows: the text
+
+
+def html_unescaped(value: str) -> str:
+    import html
+
+    return html.unescape(value)
+
+
+def test_an_honest_lms_comment_reads_as_written():
+    honest = "01_bandits.ipynb 7/8; José García-Núñez: V(C) = 4.0 (expected 4)"
+    assert text.html_comment(honest) == honest
+
+
+FORMAT_CHARS = ["\u202e", "\u202d", "\u200b", "\u200e", "\u2066", "\u2067", "\u2069", "\ufeff"]
+FORMAT_CHARS += ["\u061c", "\u00ad", "\U000e0041"]
+
+
+@pytest.mark.parametrize("char", FORMAT_CHARS)
+def test_format_characters_are_shown_in_every_output_and_kept_in_json(char):
+    import unicodedata
+
+    assert unicodedata.category(char) == "Cf"
+    value = f"Ann{char}Lee.ipynb"
+    shown = f"<U+{ord(char):04X}>"
+    for out in (text.plain(value), text.csv_cell(value), text.html_text(value)):
+        assert char not in out and shown in out
+    md = text.md_inline(value)
+    assert char not in md and shown in html_unescaped(_rendered(md))  # as a reader sees it
+    assert char not in text.md_code(value) and char not in text.md_block(value)
+    assert char not in text.html_comment(value)
+    assert json.loads(text.json_text({"name": value}))["name"] == value  # data, kept
+
+
+@pytest.mark.parametrize("value", ["José García-Núñez", "محمد علي", "देवनागरी", "Zoë 李"])
+def test_letters_of_every_script_are_not_format_characters(value):
+    assert text.plain(value) == value and text.md_inline(value) == value
+
+
+def test_every_format_character_of_this_unicode_is_found():
+    import sys
+    import unicodedata
+
+    missing = [
+        hex(c)
+        for c in range(sys.maxunicode + 1)
+        if unicodedata.category(chr(c)) == "Cf" and "<U+" not in text.plain(chr(c))
+    ]
+    assert missing == []
