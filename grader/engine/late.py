@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from grader.engine import outdir
 from grader.engine.intake.layouts import bounded_time, parse_time
 from grader.engine.report.feedback import write_feedback
 from grader.engine.report.files import write_atomic
@@ -98,10 +99,13 @@ def save_policy(out: Path, deadline: str, percent: float, unit: str) -> LatePoli
 
 
 def load_policy(out: Path) -> LatePolicy | None:
+    d = outdir.read_json(Path(out) / POLICY_FILE)  # not as the grader writes it: no policy
     try:
-        d = json.loads((Path(out) / POLICY_FILE).read_text(encoding="utf-8"))
-        return LatePolicy(parse_deadline(d["deadline"]), float(d["percent"]), d.get("unit", "day"))
-    except (OSError, ValueError, KeyError, TypeError):
+        unit, percent = d.get("unit", "day"), float(d["percent"])
+        if unit not in UNITS or not 0 <= percent <= 100:
+            return None
+        return LatePolicy(parse_deadline(str(d["deadline"])), percent, unit)
+    except (AttributeError, ValueError, KeyError, TypeError, LatePolicyError):
         return None
 
 

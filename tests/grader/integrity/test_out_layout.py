@@ -152,3 +152,28 @@ def test_read_back_takes_what_the_grader_wrote(tmp_path):
     outdir.grade_state(tmp_path, "ann").write_text(json.dumps(g.to_dict()))
     assert outdir.load_grade(tmp_path, "ann", "k").to_dict() == g.to_dict()
     assert outdir.load_grade(tmp_path, "ann", "other key") is None
+
+
+@pytest.mark.parametrize(
+    "policy",
+    [
+        {"deadline": 5, "percent": 10},
+        {"deadline": "2026-12-01T23:59+01:00", "percent": 10, "unit": "week"},
+        {"deadline": "2026-12-01T23:59+01:00", "percent": "nan"},
+        {"deadline": "not a date", "percent": 10},
+        [{"deadline": "2026-12-01T23:59+01:00", "percent": 10}],
+        "folder",
+    ],
+)
+def test_a_late_policy_not_as_the_grader_writes_it_is_no_policy(tmp_path, policy):
+    from grader.engine import late
+
+    path = tmp_path / late.POLICY_FILE
+    if policy == "folder":
+        path.mkdir()
+    else:
+        path.write_text(json.dumps(policy))
+    assert late.load_policy(tmp_path) is None
+    path.unlink() if path.is_file() else path.rmdir()
+    late.save_policy(tmp_path, "2026-12-01T23:59+01:00", 10, "day")  # the control
+    assert late.load_policy(tmp_path).percent == 10.0
