@@ -268,7 +268,8 @@ def graded(tmp_path_factory):
     status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet", *ONLY])
     exports = {}
     rosters = {  # the LMS's own list: a name a student chose in the LMS, a section
-        "canvas": 'Student,ID,SIS User ID,SIS Login ID,Section\n"=1+1 evil",999,,,@sec\n',
+        "canvas": "Student,ID,SIS User ID,SIS Login ID,Section,RL (4242)\n"
+        '"=1+1 evil",999,,,@sec,\n',
         "moodle": "Identifier,Full name,Email address\nParticipant 998,-3+4,=x@y\n",
     }
     for lms, roster in rosters.items():
