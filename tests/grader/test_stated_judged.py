@@ -262,13 +262,19 @@ def _overlaps(phrase: str, sentence: str) -> bool:
 
 
 def _unchanged_cases(qid: str) -> list:
-    return [c for c in get_spec(qid).cases() if c.plan.get("check_unchanged")]
+    return [
+        c
+        for c in get_spec(qid).cases()
+        if c.plan.get("check_unchanged") and not c.plan.get("in_place")
+    ]
 
 
 @pytest.mark.parametrize("qid", FUNCTIONS)
 def test_every_rule_the_grader_enforces_is_stated_and_self_checked(qid):
     doc = DOCS[qid]
     cases = get_spec(qid).cases()
+    if any(c.plan.get("in_place") for c in get_spec(qid).cases()):  # "in place" judged
+        assert "in place" in doc, f"{qid}: the in-place rule is not stated"
     if _unchanged_cases(qid):  # the grader enforces "leave your inputs alone"
         assert re.search(r"unchanged|[Dd]o not change", doc), f"{qid}: the rule is not stated"
         assert any(

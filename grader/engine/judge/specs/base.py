@@ -253,6 +253,8 @@ def unchanged_judge(
     return judge
 
 
+#: marks a plan whose inputs come back to judge "in place" (not "leave them alone")
+IN_PLACE = {"in_place": True}
 MSG_NOT_IN_PLACE = (
     "the table passed in was not updated: the docstring asks for the update in place "
     "(Q[s, a] += ...), and callers rely on it"

@@ -25,6 +25,7 @@ from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
 from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
+    IN_PLACE,
     Case,
     Outcome,
     Spec,
@@ -219,7 +220,7 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
             )
         )
         # "in place": the table passed in is the one updated (a caller relies on it)
-        one = call(Q0, *steps_of(trans[:1], alpha, gamma)[0], check_unchanged=True)
+        one = {**call(Q0, *steps_of(trans[:1], alpha, gamma)[0], check_unchanged=True), **IN_PLACE}
         same_q = in_place_judge(lambda g, w: check.close_array(g, w, name="Q", **EXACT))
         cases.append(Case("hidden", one, same_q, hidden_label=f"one update of a {S}x{A} table"))
     return cases
