@@ -17,7 +17,7 @@ from fixtures.variants import MISTAKES
 from grader.engine import notebook as notebook_stage
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge import check, score
-from grader.engine.judge.specs import stats
+from grader.engine.judge.specs import callees, stats
 from grader.engine.notebook import grade_notebook
 from grader.engine.sandbox import Sandbox
 
@@ -133,8 +133,13 @@ def test_error_status_and_knock_on_note(sandbox):
     update = qs["td_learning.td0_update"]
     raised = [c for c in update.cases if "KeyError" in c.message]
     assert raised and "d.get(key, 0.0)" in raised[0].hint
+    # the callee raises inside the caller: its mistake costs only there, and the
+    # caller's message names it and its notebook (specs/callees.py)
     evaluate = qs["td_learning.td0_evaluate"]
-    assert evaluate.message.endswith(notebook_stage.MSG_CALLS.format(callee="td0_update"))
+    assert evaluate.points == evaluate.max_points, evaluate.message
+    assert evaluate.message.endswith(
+        callees.MSG_CALLEE_QUESTION.format(callee="td0_update", notebook="04_td_learning.ipynb")
+    )
 
 
 def test_timeout_and_crash_statuses(sandbox):
