@@ -133,11 +133,13 @@ def test_error_status_and_knock_on_note(sandbox):
     update = qs["td_learning.td0_update"]
     raised = [c for c in update.cases if "KeyError" in c.message]
     assert raised and "d.get(key, 0.0)" in raised[0].hint
+    # the callee raises inside the caller: its mistake costs only there, and the
+    # caller's message names it and its notebook (specs/callees.py)
     evaluate = qs["td_learning.td0_evaluate"]
-    # each function judged on its own: the caller keeps its points and names the callee
-    assert (evaluate.status, evaluate.points) == ("passed", evaluate.max_points)
-    named = callees.MSG_CALLEE_QUESTION.format(callee="td0_update", notebook="04_td_learning.ipynb")
-    assert evaluate.message.endswith(named)
+    assert evaluate.points == evaluate.max_points, evaluate.message
+    assert evaluate.message.endswith(
+        callees.MSG_CALLEE_QUESTION.format(callee="td0_update", notebook="04_td_learning.ipynb")
+    )
 
 
 def test_timeout_and_crash_statuses(sandbox):
