@@ -323,7 +323,7 @@ class Sandbox:
             if group is not None:
                 cmd = group.join_command(cmd)
         try:
-            if self.zygote:
+            if self.zygote and level != UID:  # uid: jail.uid_command's private /tmp, IPC
                 name = f"{_slot}-{counter}"
                 proc = zygote.fork_worker(self, level, uid, env, group, write_fd, cwd, name)
             else:
