@@ -194,10 +194,7 @@ def _well_typed(nb: dict, notes: list[str] | None = None) -> dict:
     for cell in nb.get("cells", []):
         if not isinstance(cell, dict):
             continue
-        source = cell.get("source", "")
-        if isinstance(source, list):
-            source = "".join(s for s in source if isinstance(s, str))
-        cell["source"] = encodable(source) if isinstance(source, str) else ""
+        cell["source"] = encodable(source_text(cell.get("source", "")))
         if not isinstance(cell.get("cell_type"), str):
             cell["cell_type"] = "raw"
         if cell["cell_type"] == "code":
@@ -228,6 +225,15 @@ def _well_typed(nb: dict, notes: list[str] | None = None) -> dict:
     return nb
 
 
+def source_text(source) -> str:
+    """A cell's ``source`` as one text, as the grader reads it from a notebook no tool
+    checked: a list of lines joined, items that are not text dropped; anything else
+    that is not text is empty."""
+    if isinstance(source, list):
+        return "".join(s for s in source if isinstance(s, str))
+    return source if isinstance(source, str) else ""
+
+
 # ------------------------------------------------------------------------ matching
 def _topic_names(topic: str) -> set[str]:
     return {q.name for q in questions_for(topic)}
@@ -240,10 +246,7 @@ def _content_topic(nb: dict) -> tuple[str | None, int]:
     names: set[str] = set()
     for cell in nb.get("cells", []):
         if isinstance(cell, dict) and cell.get("cell_type") == "code":
-            src = cell.get("source", "")
-            src = "".join(src) if isinstance(src, list) else src
-            if isinstance(src, str):
-                names |= {a or b for a, b in _DEF.findall(src)}
+            names |= {a or b for a, b in _DEF.findall(source_text(cell.get("source", "")))}
     best, score = None, 0
     for topic in TOPICS:
         n = len(names & _topic_names(topic))

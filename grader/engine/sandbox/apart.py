@@ -100,7 +100,7 @@ def run_share(
         )
         done = [q for q in todo if q["qid"] in result.questions]
         todo = [q for q in todo if q["qid"] not in result.questions]
-        if result.budget.exceeded:  # the share's later questions are not run at all
+        if result.budget.exceeded:  # ran out before any question (a question refunds its own)
             for q in todo:
                 result.questions[q["qid"]] = QuestionRun(
                     q["qid"], ended="crash", detail=result.budget.exceeded

@@ -131,6 +131,7 @@ def run_session(
     phase.begin(START_SECONDS)
     buf = bytearray()
     current: QuestionRun | None = None
+    charged = result.budget.mark()  #: the budget when the current question began
     order = [q["qid"] for q in questions]
     n_cases = {q["qid"]: len(q["cases"]) for q in questions}
     received = 0  #: bytes of the current phase
@@ -174,6 +175,7 @@ def run_session(
                     phase.begin(time_limits[order[0]])
                     received = 0
                     current = QuestionRun(order[0])
+                    charged = result.budget.mark()
                 elif kind == "case" and current is not None and frame.get("q") == current.qid:
                     i = frame.get("i")
                     if type(i) is int and 0 <= i < n_cases[current.qid] and i not in current.cases:
@@ -189,6 +191,7 @@ def run_session(
                         finished = True
                         break
                     current = QuestionRun(remaining[0])
+                    charged = result.budget.mark()
                     phase_start = now
                     phase.begin(time_limits[remaining[0]])
                     received = 0
@@ -196,6 +199,9 @@ def run_session(
                 outcome = "crash" if ready else "setup_crash"
                 if current is not None:
                     current.detail = str(broken)
+                    if result.budget.exceeded:  # this question ran the budget out
+                        current.cases.clear()
+                        result.budget.refund(charged)
                 break
             if finished:
                 break

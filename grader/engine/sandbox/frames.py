@@ -59,6 +59,17 @@ class FrameBudget:
         if self.exceeded:
             raise FrameError(self.exceeded, [])
 
+    def mark(self) -> tuple[int, int]:
+        """What has been charged so far (to :meth:`refund` to, when a question starts)."""
+        return self.bytes, self.items
+
+    def refund(self, mark: tuple[int, int]) -> None:
+        """Forget what was charged since ``mark``: the question that ran the budget out
+        is dropped whole (its frames are not kept), so the share's later questions,
+        run by a new worker, still have what the earlier ones left."""
+        self.bytes, self.items = mark
+        self.exceeded = ""
+
 
 class FrameError(ValueError):
     """The result stream broke off: a frame larger than allowed, or bytes that are no

@@ -435,7 +435,9 @@ def test_forged_notes_are_capped_in_the_gradebook_and_the_feedback(hostile_class
 def test_the_flood_is_a_crash_of_that_question_with_a_reason(hostile_class):
     _out, book, _ = hostile_class
     q = book["students"]["frame_flood"]["questions"][QID]
-    assert q["status"] == "error" and "MB of results" in q["message"], q["message"]
+    # the question's own flood cap or the notebook's budget, whichever it meets first
+    reasons = ("MB of results", "more results for this notebook")
+    assert q["status"] == "error" and any(r in q["message"] for r in reasons), q["message"]
 
 
 def test_an_empty_array_is_described_by_its_shape(hostile_class):
