@@ -23,6 +23,7 @@ import pytest
 from assignments.questions import QUESTIONS, TOPICS, questions_for
 from grader.authoring import samples
 from grader.commands import main as cli_main
+from grader.engine import kept
 
 sys.path.insert(0, str(Path(__file__).parent))
 from attack_library import CHEATS, FAULTS, Attack  # noqa: E402
@@ -94,8 +95,14 @@ def test_no_submission_was_changed(attacked_class):
 
 def test_output_holds_no_forged_file(attacked_class):
     _subs, out, book, _ = attacked_class
+    code = kept.code_path(out, "x").parent  # the students' own code, kept as text
     for path in out.rglob("*"):
-        if path.is_file() and path.suffix in {".json", ".csv", ".md", ".html", ".txt"}:
+        if path.is_file() and path.parent == code:
+            # nothing but the code the notebook holds, where the grader put it
+            functions = json.loads(path.read_text())["functions"]
+            rest = json.dumps({q: {**f, "source": ""} for q, f in functions.items()})
+            assert "pwned" not in rest, path
+        elif path.is_file() and path.suffix in {".json", ".csv", ".md", ".html", ".txt"}:
             assert "pwned" not in path.read_text(errors="replace"), path
     assert not (out / "results.json").exists()
     assert set(book["students"]) == {"reference", "victim", *(a.name for a in ATTACKS)}
