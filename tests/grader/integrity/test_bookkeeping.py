@@ -68,7 +68,7 @@ TAMPERING = {
 KNOWN_LIMIT = {
     "reports_copies_taken_before_the_call": "import copy as _copy\n"
     "import rlworker.plans as _wp\n"
-    "def _call(fn, plan, ctx, lim, extra):\n"
+    "def _call(fn, plan, ctx, lim, extra, *rest, **more):\n"
     "    args = _wp.decode_arg(plan.get('args', []), ctx)\n"
     "    kwargs = _wp.decode_arg(plan.get('kwargs', {}), ctx)\n"
     "    before = _copy.deepcopy(args)\n"
