@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import notebook, write_class
+from conftest import done_bytes, notebook, stub_bytes, write_class, write_files
 
 from grader.engine.sandbox import RUN_PREFIX, processes, remove_stale_run_dirs
 from grader.engine.sandbox.rundirs import _pid_alive
@@ -94,7 +94,6 @@ def test_a_rerun_that_grades_nothing_leaves_every_output_byte_identical(tmp_path
     """The second run finds everyone graded (same submissions, same grader): every
     file in OUT stays byte for byte, the gradebook's isolation notes included.  The
     control: a changed submission is graded again and its files change."""
-    from conftest import done_bytes, stub_bytes, write_files
 
     from grader.commands import main as cli_main
 

@@ -21,7 +21,12 @@ from grader.engine.canary import canary_failure
 from grader.engine.intake import TopicNotebook
 from grader.engine.notebook import grade_notebook
 from grader.engine.sandbox import UID, Sandbox
-from grader.engine.sandbox.interpreter import ENV_WORKER_PYTHON, MSG_BLOCKED, blocked_for_others
+from grader.engine.sandbox.interpreter import (
+    ENV_WORKER_PYTHON,
+    MSG_BLOCKED,
+    blocked_for_others,
+    worker_python,
+)
 from grader.engine.sandbox.jail import (
     NOTE_IPC_PRIVATE,
     NOTE_IPC_SHARED,
@@ -105,10 +110,11 @@ def test_the_uid_level_grades_and_hides_the_graders_files(uid_python, tmp_path):
             }
         ]
         run = sb.run(statements, plans, {"t.f": 10.0}).questions["t.f"]
-        # in /tmp, covered by the worker's private tmpfs where it has one; else refused
-        assert run.cases[0]["value"] == (
-            "FileNotFoundError" if proc_option()[0] else "PermissionError"
-        )
+        # in /tmp, covered by the worker's private tmpfs where it has one (not where
+        # the worker's own interpreter or venv lies in /tmp); else refused
+        needs = (worker_python(UID), *sb.sys_path_for(UID))
+        covered = proc_option()[0] and not any(p.startswith("/tmp/") for p in needs)
+        assert run.cases[0]["value"] == ("FileNotFoundError" if covered else "PermissionError")
         nb = json.loads(nbformat.writes(notebook("bandits")))
         grades = grade_notebook(
             TopicNotebook("bandits", "x.ipynb", nb, None),

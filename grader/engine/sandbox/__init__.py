@@ -306,7 +306,8 @@ class Sandbox:
             os.mkdir(cwd, 0o700)
             if level == UID:
                 os.chown(cwd, uid, uid)
-                cmd = uid_command(uid, env_argv + python, keep=str(self.run_dir))
+                needs = (worker_python(level), *self.sys_path_for(level))
+                cmd = uid_command(uid, env_argv + python, keep=str(self.run_dir), needs=needs)
             else:
                 cmd = env_argv + python
         request = {

@@ -41,7 +41,9 @@ class FrameBudget:
     share sends about a tenth of each: ``grader/README.md``, "The grader's budget")."""
 
     max_bytes: int = 32 * 2**20
-    max_items: int = 3_000_000
+    #: a run the grader stops at its 100,000-step cap sends about 3.1 million values:
+    #: the grader's own stop must fit, so that it is what the student reads
+    max_items: int = 4_000_000
     bytes: int = 0
     items: int = 0
     exceeded: str = ""  #: why the budget ran out (then every later frame is refused)

@@ -272,17 +272,21 @@ def private_ipc() -> bool:
     return proc_option()[0] != "" and bool(_proc_option and _proc_option[2])
 
 
-def _private_proc(option: str, ipc: bool, keep: str = "") -> list[str]:
+def _private_proc(option: str, ipc: bool, keep: str = "", needs: tuple[str, ...] = ()) -> list[str]:
     """The prefix that runs a command in a mount namespace of its own (and an IPC one
     if ``ipc``), with a fresh ``/proc`` mounted with ``option`` (the same pids, fewer of
     them visible) and an empty tmpfs over each of :data:`PRIVATE_TMP`; ``keep`` (the
-    run folder, which may sit in ``/tmp``) is bound back where it was."""
+    run folder, which may sit in ``/tmp``) is bound back where it was.  A folder that
+    holds one of ``needs`` (the worker's ``sys.path``: a checkout and its venv under
+    ``/tmp``) gets no tmpfs: it stays the machine's, swept after every worker."""
     q = shlex.quote
     lines = [f"mount -t proc -o {option},nosuid,nodev,noexec proc /proc"]
     kept = keep and any(keep.startswith(d + "/") for d in PRIVATE_TMP)
     if kept:  # the shell's working folder holds on to it under the tmpfs
         lines.append(f"cd {q(keep)}")
     for folder, size in PRIVATE_TMP.items():
+        if any(n.startswith(folder + "/") for n in needs):
+            continue
         mount = (
             f"mount -t tmpfs -o size={size},nr_inodes={TMPFS_INODES},mode=1777,nosuid,nodev "
             f"tmpfs {folder}"
@@ -307,16 +311,19 @@ def proc_note(level: str) -> str | None:
     return NOTE_PROC_HIDDEN.format(option=option, ipc=ipc)
 
 
-def uid_command(uid: int, argv: list[str], keep: str = "") -> list[str]:
+def uid_command(
+    uid: int, argv: list[str], keep: str = "", needs: tuple[str, ...] = ()
+) -> list[str]:
     """``argv`` at the ``uid`` level: dropped to ``uid`` (:func:`setpriv`), in a private
     ``/proc`` with ``hidepid``, private temporary folders and IPC where the machine
     allows them (:func:`proc_option`), so that the grader's command line (it names
     SUBMISSIONS), environment and folder, every other user's process and whatever
     another worker left in a world-writable folder are not even there; ``keep``: the
-    run folder, kept visible."""
+    run folder, kept visible; ``needs``: the paths the worker imports from."""
     option = proc_option()[0]
     command = [*shlex.split(setpriv(uid)), *argv]
-    return [*_private_proc(option, private_ipc(), keep), *command] if option else command
+    prefix = _private_proc(option, private_ipc(), keep, needs) if option else []
+    return [*prefix, *command]
 
 
 def setpriv(uid: int) -> str:
