@@ -4,6 +4,8 @@ callee; a wrong caller beside the same wrong callee still loses points (the atta
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import grade_cli, notebook, write_class
@@ -229,7 +231,33 @@ def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):
     ],
 )
 def test_the_watchs_fast_encoding_is_the_encoders(value):
+    """The watch's fast path gives what the encoder gives, and a size never below the
+    JSON it takes (the record's budget errs on the safe side)."""
     from grader.engine.worker.encoding import encode
     from grader.engine.worker.plans import _light
 
-    assert _light(value, {}) == encode(value)
+    plain, size = _light(value, {})
+    assert plain == encode(value)
+    assert size >= len(json.dumps(plain))
+
+
+def test_the_watch_stops_recording_at_its_budget_and_says_so():
+    """A callee called with large arguments fills the record's character budget: the
+    record stops there and says it is incomplete (the judge then does not credit from
+    it); a few small calls are recorded whole.  The calls themselves always run."""
+    from grader.engine.worker.plans import WATCH_CHARS, _Watch
+
+    ns = {"f": lambda s: len(s)}
+    watch = _Watch(["f"], ns, {})
+    assert [ns["f"]("ab"), ns["f"]("abc")] == [2, 3]
+    small = watch.stop()
+    assert small["complete"]
+    assert small["log"]["f"] == [[["ab"], {}, 2, None], [["abc"], {}, 3, None]]
+
+    big = "x" * (WATCH_CHARS // 10)
+    watch = _Watch(["f"], ns, {})
+    assert [ns["f"](big) for _ in range(12)] == [len(big)] * 12
+    record = watch.stop()
+    assert not record["complete"]
+    assert 5 <= len(record["log"]["f"]) < 12
+    assert ns["f"]("ab") == 2 and not hasattr(ns["f"], "__wrapped__")  # put back

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import traceback
 
-from .encoding import _ISFINITE, DEFAULT_LIMITS, ValueTooLarge, encode
+from .encoding import _ISFINITE, _JSON_DUMPS, DEFAULT_LIMITS, ValueTooLarge, encode
 
 
 def decode_arg(x, ctx: _Context):
@@ -237,18 +237,20 @@ class _Watch:
             record = None
             if not self.full:
                 try:
-                    record = [[_light(a, lim) for a in args], encode(kwargs, lim) if kwargs else {}]
+                    record, size = _light_all(args, kwargs, lim)
                 except ValueTooLarge:
                     self.full = True
             try:
                 result = original(*args, **kwargs)
             except BaseException as exc:
                 if record is not None:
-                    self._add(log, [*record, None, describe_exception(exc)["type"]])
+                    kind = describe_exception(exc)["type"]
+                    self._add(log, [*record, None, kind], size + len(kind) + 10)
                 raise
             if record is not None:
                 try:
-                    self._add(log, [*record, _light(result, lim), None])
+                    value, more = _light(result, lim)
+                    self._add(log, [*record, value, None], size + more + 8)
                 except ValueTooLarge:
                     self.full = True
             return result
@@ -258,8 +260,7 @@ class _Watch:
         watched.__wrapped__ = original
         return watched
 
-    def _add(self, log, record) -> None:
-        size = _size(record)
+    def _add(self, log, record, size: int) -> None:
         if len(log) >= WATCH_CALLS or self.chars + size > WATCH_CHARS:
             self.full = True
             return
@@ -275,35 +276,40 @@ class _Watch:
         return {"log": self.log, "complete": not self.full}
 
 
-_NUMBER_TYPES = (int, float)
-
-
-def _light(x, lim):
-    """:func:`encode`'s result, faster for what a callee is called with most (a row of
-    floats, a number, a generator): a run of Q-learning calls epsilon_greedy every step."""
+def _light(x, lim) -> tuple:
+    """:func:`encode`'s result and about how many characters it takes as JSON, faster
+    for what a callee is called with most (a row of floats, a number, a generator): a
+    run of Q-learning calls epsilon_greedy every step, so neither is found by walking
+    the value again."""
     import numpy as np
 
     t = type(x)
     if t is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.size <= 64:
         values = x.tolist()
         if all(_ISFINITE(v) for v in values):
-            return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}
-    elif (t is float and _ISFINITE(x)) or t is int or t is str or x is None:
-        return x
+            return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}, 50 + 24 * x.size
+    elif (t is float and _ISFINITE(x)) or t is int or t is None.__class__:
+        return x, 24
+    elif t is str:
+        return x, len(x) + 2
     elif t is np.random.Generator:
-        return {"__wrongtype__": "Generator"}
-    return encode(x, lim)
+        return {"__wrongtype__": "Generator"}, 32
+    value = encode(x, lim)
+    return value, len(_JSON_DUMPS(value))
 
 
-def _size(x) -> int:
-    """About how many characters ``x`` takes as JSON (cheap: the record's budget)."""
-    if isinstance(x, list):
-        return 2 + sum(_size(v) for v in x)
-    if isinstance(x, dict):
-        return 2 + sum(len(str(k)) + 3 + _size(v) for k, v in x.items())
-    if isinstance(x, str):
-        return len(x) + 2
-    return 20
+def _light_all(args: tuple, kwargs: dict, lim) -> tuple:
+    """The record of a call's arguments, ``[args, kwargs]``, and its size (:func:`_light`)."""
+    plain, size = [], 12
+    for a in args:
+        value, more = _light(a, lim)
+        plain.append(value)
+        size += more + 2
+    named = {}
+    if kwargs:
+        named = encode(kwargs, lim)
+        size += len(_JSON_DUMPS(named))
+    return [plain, named], size
 
 
 def _run_sequence(fn, plan, ctx, lim):
