@@ -218,6 +218,8 @@ def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):
     [
         np.array([0.5, -1.25, 3.0]),
         np.array([np.nan, 1.0]),
+        np.array([np.inf, -np.inf]),
+        np.array([1e308, 1e308]),
         np.array([1, 2], dtype=np.int64),
         np.zeros((2, 2)),
         2.5,

@@ -286,7 +286,8 @@ def _light(x, lim) -> tuple:
     t = type(x)
     if t is np.ndarray and x.dtype == np.float64 and x.ndim == 1 and x.size <= 64:
         values = x.tolist()
-        if all(_ISFINITE(v) for v in values):
+        total = sum(values)
+        if total - total == 0.0:  # all finite (else nan or inf; an overflow: the slow way)
             return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}, 50 + 24 * x.size
     elif (t is float and _ISFINITE(x)) or t is int or t is None.__class__:
         return x, 24
