@@ -43,6 +43,21 @@ def init_process(counter, lock, config: dict[str, Any]) -> None:
         counter.value += 1
         set_slot(counter.value)
     _CONFIG = config
+    profile.restart()  # this process's share only: it goes back with each student
+
+
+#: the key of a pool process's result holding its profile (``bench --profile``)
+PROFILE_KEY = "_profile"
+
+
+def grade_in_pool(sub: Submission, qids: list[str], key: str, out: str) -> dict[str, Any]:
+    """:func:`grade_and_write` in a pool process: with the profile it counted meanwhile
+    (under :data:`PROFILE_KEY`, when on), which the grader adds to its own."""
+    got = grade_and_write(sub, qids, key, out)
+    shipped = profile.take()
+    if shipped is not None:
+        got[PROFILE_KEY] = shipped
+    return got
 
 
 def die_with_parent(parent: int | None, signum: int = signal.SIGTERM) -> None:

@@ -63,6 +63,12 @@ from grader.engine.selection import fingerprint, prepare, select_questions
 from grader.errors import OutputFolderError
 
 
+def _from_pool(got: dict[str, Any]) -> StudentGrade:
+    """A pool process's result: its profile (if any) added to ours, the grade read."""
+    profile.merge(got.pop(grading_process.PROFILE_KEY, None))
+    return StudentGrade.from_dict(got)
+
+
 def _exit_codes(pool) -> dict[int, int | None]:
     """The exit codes of a broken pool's processes; a process seen dead by its pipe
     may not be reapable yet, so wait a moment (up to 3 s) for each code."""
@@ -286,19 +292,19 @@ class _Run:
         )
         futures = [
             self.pool.submit(
-                grading_process.grade_and_write, s, self.qids, keys[s.student], str(self.out)
+                grading_process.grade_in_pool, s, self.qids, keys[s.student], str(self.out)
             )
             for s in subs
         ]
         try:
             for fut in concurrent.futures.as_completed(futures):
-                self._record(StudentGrade.from_dict(fut.result()), bar)
+                self._record(_from_pool(fut.result()), bar)
         except BrokenProcessPool:
             exits = _exit_codes(self.pool)
             time.sleep(0.2)  # a signal to the whole group reaches us too: it wins
             for fut in futures:  # graded before the break, not yet collected
                 if fut.done() and fut.exception() is None:
-                    self._record(StudentGrade.from_dict(fut.result()), bar)
+                    self._record(_from_pool(fut.result()), bar)
             self.pool.shutdown(wait=True, cancel_futures=True)
             self.pool = None
             processes.kill_descendants()  # the dead process's workers, orphaned to us

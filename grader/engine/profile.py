@@ -79,6 +79,28 @@ class Profile:
     def total(self) -> float:
         return sum(self.stages.values())
 
+    def to_plain(self) -> dict:
+        """Plain data (a pool process sends it back with the student it graded)."""
+        with self._lock:
+            return {
+                "stages": dict(self.stages),
+                "counts": dict(self.counts),
+                "questions": {q: dict(row) for q, row in self.questions.items()},
+                "notes": sorted(self.notes),
+            }
+
+    def merge(self, plain: dict) -> None:
+        """Add what :meth:`to_plain` of another process's profile holds."""
+        with self._lock:
+            for name, sec in plain.get("stages", {}).items():
+                self.stages[name] += float(sec)
+            for name, n in plain.get("counts", {}).items():
+                self.counts[name] += int(n)
+            for qid, row in plain.get("questions", {}).items():
+                for name, sec in row.items():
+                    self.questions[qid][name] += float(sec)
+            self.notes.update(plain.get("notes", []))
+
 
 _PROFILE: Profile | None = None
 
@@ -97,6 +119,29 @@ def disable() -> None:
 
 def active() -> bool:
     return _PROFILE is not None
+
+
+def restart() -> None:
+    """In a forked pool process: count from zero (what the grader had counted before the
+    fork is its own), if the profile is on."""
+    if _PROFILE is not None:
+        enable()
+
+
+def take() -> dict | None:
+    """This process's profile as plain data, counted from zero again (None when off): a
+    pool process's share of the run, for the grader to :func:`merge`."""
+    if _PROFILE is None:
+        return None
+    plain = _PROFILE.to_plain()
+    enable()
+    return plain
+
+
+def merge(plain: dict | None) -> None:
+    """Add a pool process's :func:`take` to this process's profile (if both are on)."""
+    if _PROFILE is not None and isinstance(plain, dict):
+        _PROFILE.merge(plain)
 
 
 @contextlib.contextmanager

@@ -72,3 +72,38 @@ def test_off_by_default_costs_nothing():
     with profile.stage("judging"):
         pass
     profile.worker_cpu(_Proc(), "worker start")  # no error, nothing kept
+
+
+def test_a_pool_processs_profile_is_added_once_to_the_graders():
+    """With --jobs 2 the grading happens in pool processes, forked after the grader has
+    counted its own stages: each counts from zero (its share only), sends that back with
+    the student it graded, counts from zero again, and the grader adds each share once."""
+    from grader.engine import grading_process
+    from grader.engine.pipeline import _from_pool
+    from grader.engine.results import StudentGrade
+
+    profile.enable()  # the "pool process" (in this test: the same process, forked in spirit)
+    try:
+        with profile.stage("intake"):
+            _spin(0.01)  # the grader's, before the fork
+        profile.restart()  # init_process
+        with profile.stage("judging", "t.q"):
+            _spin(0.02)
+        share = profile.take()
+        assert "intake" not in share["stages"]  # the grader's own stage is not sent back
+        assert share["stages"]["judging"] >= 0.02
+        assert profile.take()["stages"] == {}  # each second is sent once
+    finally:
+        profile.disable()
+    grader = profile.enable()
+    try:
+        got = StudentGrade("s", "k", {}).to_dict()
+        got[grading_process.PROFILE_KEY] = share
+        assert _from_pool(got).student == "s"
+        assert grading_process.PROFILE_KEY not in got
+        assert grader.stages["judging"] == share["stages"]["judging"]
+        assert grader.questions["t.q"]["judging"] == share["questions"]["t.q"]["judging"]
+        _from_pool(got)  # the same result read twice (a broken pool): not added again
+        assert grader.stages["judging"] == share["stages"]["judging"]
+    finally:
+        profile.disable()
