@@ -481,3 +481,21 @@ def test_a_hidden_copy_of_a_public_input_is_dropped_and_a_new_input_kept():
     copy_ = Case("hidden", call(0.5, 2, check_unchanged=True), judge)  # same input
     other = Case("hidden", call(0.25, 3), judge)
     assert without_known_inputs([public, copy_, other]) == [public, other]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_small_t_ucb_inputs_tell_ln_t_from_its_neighbours(seed):
+    """The batch-drawn "small t" inputs of ucb_action: with the lecture's ln t the best
+    arm is clear, and ln(t - 1) and ln(t + 1) each choose another arm (checked one input
+    at a time, with plain numpy, not the batch code)."""
+    from grader.engine.judge.specs.exploration import _small_t_inputs
+
+    found = _small_t_inputs(np.random.default_rng(seed), 3, batch=20_000)
+    assert len(found) == 3
+    for Q, N, t, c in found:
+        assert 3 <= len(Q) <= 5 and len(N) == len(Q) and t == int(N.sum()) + 1
+        score = {tt: Q + c * np.sqrt(np.log(tt) / N) for tt in (t - 1, t, t + 1)}
+        top = np.sort(score[t])[::-1]
+        assert top[0] - top[1] > 1e-6 or top[0] == top[1]
+        best = int(np.argmax(score[t]))
+        assert int(np.argmax(score[t - 1])) != best and int(np.argmax(score[t + 1])) != best

@@ -72,8 +72,9 @@ MSG_ECHO_IGNORED = (
 )
 MSG_ECHO_MISSING = "a hidden case run again in a fresh worker sent no result"
 ECHO = "echo"  #: the gate's extra: ``[{"moved", "first", "again"}]`` (frames, see shares)
-#: hidden cases of a question echoed at most (some moved, some not)
-ECHO_CASES = 4
+#: hidden cases of a question echoed at most: two, one as it is and one moved (which is
+#: which, and which cases, from the secret), the least that checks both rules
+ECHO_CASES = 2
 REASON_IGNORED = "the result does not depend on the seed"
 HINT = "build every random number from the seed or rng you were given, never a fixed one"
 
