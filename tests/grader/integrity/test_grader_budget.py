@@ -203,10 +203,12 @@ def test_notes_written_into_a_notebook_are_not_the_graders():
 
 
 def test_reading_past_the_intake_budget_makes_the_submission_not_gradable():
+    # about 1 s of CPU to read here, five times the budget (100,000 outputs each took
+    # 0.28 s: too close to 0.2 s on a fast moment of a shared machine)
     heavy = Submission(
         "ann",
         "ann",
-        [NotebookFile(f"0{i}_bandits.ipynb", _with_outputs(100_000)) for i in range(4)],
+        [NotebookFile(f"0{i}_bandits.ipynb", _with_outputs(400_000)) for i in range(4)],
     )
     got = student._matched(heavy, seconds=0.2)
     assert {t.problem for t in got.values()} == {student.MSG_INTAKE_BUDGET.format(seconds=0.2)}
