@@ -488,9 +488,9 @@ def test_the_small_t_ucb_inputs_tell_ln_t_from_its_neighbours(seed):
     """The batch-drawn "small t" inputs of ucb_action: with the lecture's ln t the best
     arm is clear, and ln(t - 1) and ln(t + 1) each choose another arm (checked one input
     at a time, with plain numpy, not the batch code)."""
-    from grader.engine.judge.specs.exploration import _small_t_inputs
+    from grader.engine.judge.specs.ucb_inputs import small_t_inputs
 
-    found = _small_t_inputs(np.random.default_rng(seed), 3, batch=20_000)
+    found = small_t_inputs(np.random.default_rng(seed), 3, batch=20_000)
     assert len(found) == 3
     for Q, N, t, c in found:
         assert 3 <= len(Q) <= 5 and len(N) == len(Q) and t == int(N.sum()) + 1

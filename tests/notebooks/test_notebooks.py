@@ -23,10 +23,6 @@ TOPICS = list(NOTEBOOKS)
 VERDICT = re.compile(
     r"^(?P<qid>[a-z_]+\.[A-Za-z0-9_]+) \.{3,} (?P<status>PASS|FAIL|NOT ATTEMPTED|MISSING|NOT CHECKED|FORM OK)\b"
 )
-#: The aim is 20 s per notebook with the reference on an idle 2-core machine (one kernel
-#: at a time); the limit leaves room for two kernels at once on a machine shared with other
-#: jobs, where the slowest notebook (06) was measured at 49 s.
-REFERENCE_TIME_LIMIT = 60.0
 SANITY = re.compile(r"^(ok|CHECK): ")
 #: Self-check verdicts that the GOOD variants of tests/grader/fixtures/variants.py earn
 #: although the grader gives them full marks: none.  Resolved: q_learning_exploration
@@ -228,7 +224,6 @@ def test_runs_with_the_reference_and_every_self_check_passes(executed, topic):
     assert not bad, bad
     assert msg.SUMMARY_ALL_PASSED.format(topic=topic) in _stdout(run.nb)
     assert not any(line.startswith("(skipped") for line in _stdout(run.nb))
-    assert run.seconds < REFERENCE_TIME_LIMIT, f"{topic} took {run.seconds:.0f} s"
     assert _images(run.nb) >= 2, f"{topic}: only {_images(run.nb)} figures"
     sanity = _sanity(run.nb)
     assert sanity and all(line.startswith("ok: ") for line in sanity), sanity

@@ -35,6 +35,7 @@ from grader.engine.judge.specs.base import (
 )
 from grader.engine.judge.specs.base import value_judge as vj
 from grader.engine.judge.specs.public import selfcheck_public
+from grader.engine.judge.specs.ucb_inputs import small_t_inputs
 
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
 TIE_TOL = 1e-9
@@ -96,42 +97,6 @@ def _clear_argmax(scores: np.ndarray) -> bool:
     """The best score is unique by a clear margin, or exactly tied."""
     top = np.sort(scores)[::-1]
     return top.size < 2 or top[0] == top[1] or top[0] - top[1] > 1e-6
-
-
-def _ucb_scores(Q, N, c, used, at) -> np.ndarray:
-    """UCB scores of a batch of inputs (a row each; arms not ``used`` score -inf)."""
-    return np.where(used, Q + c[:, None] * np.sqrt(np.log(at)[:, None] / N), -np.inf)
-
-
-def _small_t_inputs(rng: np.random.Generator, count: int, batch: int = 50_000) -> list:
-    """``count`` inputs ``(Q, N, t, c)`` of 3 to 5 arms, each tried 1 to 3 times, whose
-    UCB argmax at ``t`` is clear and differs from the argmax with ``ln(t - 1)`` and with
-    ``ln(t + 1)``: only an implementation using ln t itself chooses right on all.  Such
-    inputs are rare (about 4 in a million draws), so candidates are drawn and tested a
-    batch at a time, with numpy, instead of one by one."""
-    found: list = []
-    arms = np.arange(5)
-    while len(found) < count:
-        k = rng.integers(3, 6, size=batch)
-        N = rng.integers(1, 4, size=(batch, 5))
-        Q = np.round(rng.normal(scale=0.3, size=(batch, 5)), 2)
-        c = np.round(rng.uniform(0.5, 2, size=batch), 1)
-        used = arms[None, :] < k[:, None]
-        t = np.where(used, N, 0).sum(axis=1) + 1
-
-        now = _ucb_scores(Q, N, c, used, t)
-        best = now.argmax(axis=1)
-        top = -np.sort(-now, axis=1)
-        clear = (top[:, 0] == top[:, 1]) | (top[:, 0] - top[:, 1] > 1e-6)
-        good = (
-            clear
-            & (_ucb_scores(Q, N, c, used, t - 1).argmax(axis=1) != best)
-            & (_ucb_scores(Q, N, c, used, t + 1).argmax(axis=1) != best)
-        )
-        for i in np.flatnonzero(good)[: count - len(found)]:
-            n = int(k[i])
-            found.append((Q[i, :n].copy(), N[i, :n].copy(), int(t[i]), float(c[i])))
-    return found
 
 
 def _explore_action(variant: int) -> list[Case]:
@@ -247,7 +212,7 @@ def _ucb_action(variant: int) -> list[Case]:
         made += 1
     # "ln t": inputs where ln(t - 1) (the count before this step) or ln(t + 1) would
     # choose another arm, at small t where the two differ most
-    for Q, N, t, c in _small_t_inputs(rng, 3):
+    for Q, N, t, c in small_t_inputs(rng, 3):
         label = f"{len(Q)} arms, a small t"
         cases.append(Case("hidden", call(Q, N, t, c), judge, hidden_label=label))
     return cases
