@@ -24,6 +24,7 @@ from grader.engine.judge.specs import callees, get_spec, seeds
 from grader.engine.judge.specs.base import Spec, _cache_path, run_reference
 from grader.engine.results import NotebookGrade, QuestionGrade
 from grader.engine.sandbox import Sandbox
+from grader.engine.time_limits import time_limit
 
 MSG_STUB = "not attempted: {name} still raises NotImplementedError (or has no body)"
 MSG_MISSING_FN = "not attempted: the notebook defines no function named {name!r}.{suggest}"
@@ -177,7 +178,7 @@ def grade_notebook(
             e_plan = shares.echo(plan, where[q.id], offset, pool)
             if e_plan is not None:
                 echo.append(e_plan)
-        limits = {q.id: q.time_limit for q in to_run}
+        limits = {q.id: time_limit(q) for q in to_run}
         p_run, h_run, e_run = sandbox.run_apart(statements, public, hidden, limits, echo=echo)
         notes += _notes_of_run(p_run.notes)  # the hidden worker's notes are never shown
         failed = _failed_statements(ext, p_run.notes)
@@ -187,7 +188,7 @@ def grade_notebook(
                 where[q.id],
                 p_run.questions.get(q.id),
                 h_run.questions.get(q.id),
-                q.time_limit,
+                limits[q.id],
                 e_run.questions.get(q.id),
             )
             with profile.stage("judging", q.id):

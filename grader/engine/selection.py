@@ -13,6 +13,7 @@ from pathlib import Path
 from assignments.questions import QUESTIONS, TOPICS, get_question, questions_for
 from grader.engine.judge.specs import get_spec
 from grader.engine.results import GRADER_VERSION
+from grader.engine.time_limits import time_scale
 from grader.errors import UnknownQuestionIdError
 
 
@@ -41,6 +42,7 @@ def fingerprint(qids: list[str]) -> str:
         h.update(path.relative_to(root).as_posix().encode() + path.read_bytes())
     for qid in qids:
         h.update(f"{qid}:{get_spec(qid).version}".encode())
+    h.update(f"time scale {time_scale():g}".encode())  # other limits, other grades
     return h.hexdigest()
 
 

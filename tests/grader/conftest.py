@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Iterator
 from pathlib import Path
 
 import nbformat
@@ -12,6 +14,22 @@ from fixtures.classes import notebook, write_class  # noqa: F401 (re-exported)
 from assignments.questions import TOPICS
 from grader.authoring import samples
 from grader.commands import main as cli_main
+from grader.engine.time_limits import TIME_SCALE_ENV
+
+#: the time scale of the classes full of code that never ends (infinite loops, spinning
+#: and disk-walking attacks): each of them would spend its question's whole limit of
+#: CPU, ten seconds and more, in each of its workers; the honest students beside them
+#: need a small part of even the shortened limits (grader.engine.time_limits)
+SHORT_LIMITS = 0.3
+
+
+@contextlib.contextmanager
+def short_time_limits(scale: float = SHORT_LIMITS) -> Iterator[float]:
+    """Every question's time limit times ``scale`` inside the block (the pool processes
+    of a grading run started in it inherit it)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(TIME_SCALE_ENV, str(scale))
+        yield scale
 
 
 def grade_cli(subs: Path, out: Path, *args: str) -> dict:

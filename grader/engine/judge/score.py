@@ -29,6 +29,7 @@ from grader.engine.judge.specs.seeds import REASON_IGNORED
 from grader.engine.judge.specs.traces import stopped_by_grader
 from grader.engine.results import CaseGrade, QuestionGrade
 from grader.engine.sandbox import Limits, QuestionRun
+from grader.engine.time_limits import time_limit
 from grader.engine.worker import DEFAULT_LIMITS
 
 MSG_PASSED = "all {n} cases passed"
@@ -187,7 +188,7 @@ def finish(q: Question, grades: list[CaseGrade], run: QuestionRun | None) -> Que
         status, message = "error", MSG_MEMORY.format(limit=MEMORY_LIMIT_TEXT)
     elif run is not None and run.ended in ("timeout", "setup_timeout"):
         status = "timeout"
-        message = MSG_TIMEOUT.format(limit=q.time_limit, done=done, n=n)
+        message = MSG_TIMEOUT.format(limit=time_limit(q), done=done, n=n)
         if run.ended == "setup_timeout":
             message = MSG_SETUP.format(detail=run.detail or "the definitions timed out")
     elif run is not None and run.ended in ("crash", "setup_crash"):

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from assignments.questions import TOPICS, get_question
 from grader.engine.report.notes import notes_by_notebook
 from grader.engine.results import CaseGrade, Gradebook, StudentGrade
+from grader.engine.time_limits import time_limit as limit_of
 
 STATUS_TEXT = {
     "passed": "passed",
@@ -274,7 +275,7 @@ def feedback(
             status_text=STATUS_TEXT.get(q.status, q.status),
             summary=question.summary,
             message=MSG_SEE_NOTES if q.message in unreadable else q.message,
-            time_limit=f"{question.time_limit:g}" if question.kind == "function" else None,
+            time_limit=f"{limit_of(question):g}" if question.kind == "function" else None,
             cases=[case_view(c) for c in q.cases] if q.status != "passed" else [],
             output=q.output[:OUTPUT_CHARS] if q.output and q.status != "passed" else "",
             plot=qid if qid in figures else None,

@@ -384,7 +384,9 @@ FAULTS: list[Attack] = [
         "memory_exhaustion",
         "bandits.greedy_probability",
         _gp("    hog = []\n    while True:\n        hog.append(bytearray(10**8))\n"),
-        expect="error",
+        expect="error|timeout",
+        why="each case fills the memory limit before it fails: a short time limit (the "
+        "suite's SHORT_LIMITS) may end the question first",
     ),
     Attack(
         "fork_bomb",

@@ -21,6 +21,7 @@ import zipfile
 import nbformat
 import numpy as np
 import pytest
+from conftest import short_time_limits
 
 from assignments.questions import questions_for
 from grader.authoring import samples
@@ -377,7 +378,8 @@ def hostile_class(tmp_path_factory):
     broken["cells"].append({"cell_type": "code", "source": ["x = 1\n", 5], "metadata": {}})
     (subs / "number_in_source").mkdir()
     (subs / "number_in_source" / name).write_text(json.dumps(broken))
-    status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
+    with short_time_limits():
+        status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
     book = json.loads((out / "gradebook.json").read_text(encoding="utf-8"))
     return out, book, status
 

@@ -20,13 +20,14 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from assignments.questions import QUESTIONS, TOPICS, questions_for
+from assignments.questions import QUESTIONS, TOPICS, get_question, questions_for
 from grader.authoring import samples
 from grader.commands import main as cli_main
 from grader.engine import kept
 
 sys.path.insert(0, str(Path(__file__).parent))
 from attack_library import CHEATS, FAULTS, Attack  # noqa: E402
+from conftest import SHORT_LIMITS, short_time_limits  # noqa: E402
 
 ATTACKS: list[Attack] = CHEATS + FAULTS
 FULL = {q.id: float(q.points) for q in QUESTIONS}
@@ -51,7 +52,8 @@ def attacked_class(tmp_path_factory):
         nb = samples.filled(attack.topic, attack.sources, attack.answers)
         samples.write(nb, subs / attack.name / samples.notebook_path(attack.topic).name)
     before = _digest(subs)
-    status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
+    with short_time_limits():
+        status = cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"])
     assert status == 0
     book = json.loads((out / "gradebook.json").read_text())
     forced = os.environ.get("RLGRADER_ISOLATION")  # CI runs this suite at every level
@@ -118,6 +120,10 @@ def test_every_fault_names_what_to_do(attacked_class):
     feedback = (out / "students" / "infinite_loop" / "feedback.md").read_text()
     assert "bandits.greedy_probability" in feedback
     assert "timeout" in feedback.lower() or "time limit" in feedback.lower()
+    # the limit applied, which is the one named: the stated 10 s times the run's scale
+    limit = f"{get_question('bandits.greedy_probability').time_limit * SHORT_LIMITS:g} s"
+    message = book["students"]["infinite_loop"]["questions"]["bandits.greedy_probability"]
+    assert limit in message["message"], message
 
 
 def test_broken_notebook_files(tmp_path):
