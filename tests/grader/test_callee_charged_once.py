@@ -159,7 +159,9 @@ def book(tmp_path_factory):
 
 
 def test_every_graded_callee_is_covered():
-    assert {(link.caller, link.callee) for link in LINKS} == {
+    from test_callee_tables import COVERED  # the learning runs' update rules, judged there
+
+    assert {(link.caller, link.callee) for link in LINKS} == COVERED | {
         (caller, callee) for _t, _s, callee, callers in STUDENTS.values() for caller in callers
     }
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import traceback
 
 from .encoding import _ISFINITE, _JSON_DUMPS, DEFAULT_LIMITS, ValueTooLarge, encode
+from .tables import Tables
 
 
 def decode_arg(x, ctx: _Context):
@@ -193,7 +194,7 @@ def _run_call(fn, plan, ctx, lim, extra, namespace=None):
     try:
         result = fn(*args, **kwargs)
     finally:
-        calls = watch.stop()
+        calls = watch.stop(sum(len(rec._steps) for rec in ctx.recorders))
         if calls is not None:
             extra["calls"] = calls
     value = encode(result, lim)
@@ -202,10 +203,13 @@ def _run_call(fn, plan, ctx, lim, extra, namespace=None):
     return value
 
 
-#: at most this many calls of a watched function are recorded per case, and this many
-#: characters of them in all (a case's frame stays far below the frame limit)
-WATCH_CALLS = 30_000
-WATCH_CHARS = 2_500_000
+#: at most this many calls of a watched function per case, and this many characters
+#: of them and of the case's steps together (about 32 a step: 14,000 steps of two
+#: watched calls fit); a longer run keeps the first WATCH_PREFIX calls of each
+WATCH_CALLS = 15_000
+WATCH_CHARS = 4_500_000
+TRACE_STEP_CHARS = 32
+WATCH_PREFIX = 3_300
 
 
 class _Watch:
@@ -234,10 +238,11 @@ class _Watch:
         log = self.log[name]
 
         def watched(*args, **kwargs):
-            record = None
+            record = tables = None
             if not self.full:
                 try:
-                    record, size = _light_all(args, kwargs, lim)
+                    tables = Tables(args)
+                    record, size = _light_all(args, kwargs, lim, tables.marks())
                 except ValueTooLarge:
                     self.full = True
             try:
@@ -245,11 +250,15 @@ class _Watch:
             except BaseException as exc:
                 if record is not None:
                     kind = describe_exception(exc)["type"]
+                    size += tables.after(None)[1]
                     self._add(log, [*record, None, kind], size + len(kind) + 10)
                 raise
             if record is not None:
                 try:
-                    value, more = _light(result, lim)
+                    value, more = tables.after(result)
+                    if value is None:
+                        value, plain = _light(result, lim)
+                        more += plain
                     self._add(log, [*record, value, None], size + more + 8)
                 except ValueTooLarge:
                     self.full = True
@@ -267,12 +276,17 @@ class _Watch:
         self.chars += size
         log.append(record)
 
-    def stop(self):
-        """Put the functions back; the record (or None when nothing was watched)."""
+    def stop(self, steps: int = 0):
+        """Put the functions back; the record (None: nothing watched), maybe cut."""
         for name, original in self.saved.items():
             self.ns[name] = original
         if not self.saved:
             return None
+        if self.chars + TRACE_STEP_CHARS * steps > WATCH_CHARS:
+            for name, log in self.log.items():
+                if len(log) > WATCH_PREFIX:
+                    self.log[name] = log[:WATCH_PREFIX]
+                    self.full = True
         return {"log": self.log, "complete": not self.full}
 
 
@@ -288,9 +302,12 @@ def _light(x, lim) -> tuple:
         values = x.tolist()
         total = sum(values)
         if total - total == 0.0:  # all finite (else nan or inf; an overflow: the slow way)
-            return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}, 50 + 24 * x.size
-    elif (t is float and _ISFINITE(x)) or t is int or t is None.__class__:
-        return x, 24
+            size = 50 + len(repr(values)) + len(str(x.size))  # (a finite float's repr is its JSON)
+            return {"__ndarray__": values, "dtype": "float64", "shape": [x.size]}, size
+    elif (t is float and _ISFINITE(x)) or t is int:
+        return x, len(repr(x))
+    elif t is None.__class__:
+        return x, 4
     elif t is str:
         return x, len(x) + 2
     elif t is np.random.Generator:
@@ -299,10 +316,25 @@ def _light(x, lim) -> tuple:
     return value, len(_JSON_DUMPS(value))
 
 
-def _light_all(args: tuple, kwargs: dict, lim) -> tuple:
-    """The record of a call's arguments, ``[args, kwargs]``, and its size (:func:`_light`)."""
+def _light_all(args: tuple, kwargs: dict, lim, marks: dict | None = None) -> tuple:
+    """The record of a call's arguments, ``[args, kwargs]``, and its size (:func:`_light`;
+    a table among them as its mark, :mod:`.tables`)."""
     plain, size = [], 12
-    for a in args:
+    for i, a in enumerate(args):
+        if marks:  # a call with tables (once per step of a run): sized as JSON is
+            t = type(a)
+            if i in marks:
+                plain.append(marks[i])
+                size += 36  # {"__table__": "<16 hex digits>"} and a separator
+                continue
+            if t is bool:
+                plain.append(a)
+                size += 7
+                continue
+            if t is int or (t is float and _ISFINITE(a)):
+                plain.append(a)
+                size += len(repr(a)) + 2
+                continue
         value, more = _light(a, lim)
         plain.append(value)
         size += more + 2

@@ -19,8 +19,9 @@ import numpy as np
 
 from grader.engine.judge import check
 from grader.engine.judge.specs import traces
-from grader.engine.judge.specs.callees import Link, credited, links_of
+from grader.engine.judge.specs.callees import Link, creditable_links, credited
 
+EPSILON_GREEDY = "bandits.epsilon_greedy"
 GREEDY_TOL = 1e-9  #: actions whose Q is within this of the max count as greedy
 
 
@@ -70,7 +71,9 @@ def followed(
         return None
     complete = calls.get("complete") is True
     log_of = calls.get("log")
-    for link in links_of(caller):
+    for link in creditable_links(caller):
+        if link.callee != EPSILON_GREEDY:
+            continue
         log = log_of.get(link.name) if isinstance(log_of, dict) else None
         if not isinstance(log, list):
             continue
@@ -82,7 +85,7 @@ def followed(
 
 
 #: the steps a cut-short record of callee calls must cover to show the run followed it
-FOLLOWED_PREFIX = 5_000
+FOLLOWED_PREFIX = 3_000
 
 
 def _asked_for_each(

@@ -21,6 +21,7 @@ a record cut short) is judged as usual, against the reference.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import importlib
 import json
 import numbers
@@ -154,14 +155,42 @@ LINKS: tuple[Link, ...] = (
         "exploration.exploration_function",
         (_explore_each_over, _explore_rows_over),
     ),
-    # judged by their runs (specs/q_learning.py): the behaviour part asks :func:`followed`
+    # judged by their runs (specs/q_learning.py): the behaviour part asks
+    # callee_runs.followed, the update rule part callee_tables.update_credit
     Link("q_learning.q_learning", "bandits.epsilon_greedy", ()),
     Link("q_learning.sarsa", "bandits.epsilon_greedy", ()),
+    Link("q_learning.q_learning", "q_learning.q_learning_update", ()),
+    Link("q_learning.sarsa", "q_learning.sarsa_update", ()),
 )
 
 
 def links_of(caller: str) -> list[Link]:
     return [link for link in LINKS if link.caller == caller]
+
+
+#: callees (names) whose function beside the caller is not the one graded in the
+#: callee's own question (a paste that differs from it): set while a notebook is judged
+_NOT_GRADED: contextvars.ContextVar[frozenset[str]] = contextvars.ContextVar(
+    "callees_not_graded", default=frozenset()
+)
+
+
+@contextlib.contextmanager
+def not_graded_here(names):
+    """Judge with the callees ``names`` counted as the caller's own code: the function
+    that ran is not the graded one, so its mistakes cost points in the caller."""
+    token = _NOT_GRADED.set(frozenset(names))
+    try:
+        yield
+    finally:
+        _NOT_GRADED.reset(token)
+
+
+def creditable_links(caller: str) -> list[Link]:
+    """The links of ``caller`` whose callee, as it ran, is the one graded in its own
+    question: only there may a caller pass for its callee's mistake."""
+    skip = _NOT_GRADED.get()
+    return [link for link in links_of(caller) if link.name not in skip]
 
 
 def callers_of(callee: str) -> list[Link]:
@@ -318,6 +347,8 @@ def watching(caller: str, case) -> None:
         if not isinstance(calls, dict) or not isinstance(calls.get("log"), dict):
             return verdict
         for link in links:
+            if link.name in _NOT_GRADED.get():
+                continue  # the callee that ran is not the graded one: the caller's code
             log = calls["log"].get(link.name)
             if not isinstance(log, list) or not log or not _differs(link, log):
                 continue

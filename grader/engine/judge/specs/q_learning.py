@@ -7,13 +7,8 @@
 * ``q_learning_update`` / ``sarsa_update``: replayed over sequences of
   transitions (terminal ones included, on a Q table whose terminal rows are not
   zero, so ignoring ``terminated`` shows); every snapshot ``rtol = 1e-9``.
-* ``q_learning`` / ``sarsa``: on a recording environment.  Parts: the returned Q
-  equals the update rule replayed over the run's own transitions
-  (``rtol = 1e-7``); the number of greedy actions (with respect to the replayed Q
-  at each step) matches epsilon-greedy (exact Poisson-binomial mean and variance,
-  5 sigma); complete, once-seeded episodes; and, for Q-learning on
-  CliffWalking, the greedy policy's exact value from the start is optimal (-13).
-  False-fail rates over 400 seeds are in ``grader/README.md``.
+* ``q_learning`` / ``sarsa``: on a recording environment, judged by their runs
+  (:mod:`.learning_runs`).  False-fail rates over 400 seeds are in ``grader/README.md``.
 """
 
 from __future__ import annotations
@@ -23,27 +18,23 @@ import numpy as np
 from assignments.selfcheck.spec import Property
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
     IN_PLACE,
     Case,
     Outcome,
     Spec,
     call,
-    gate_case,
     hidden_rng,
-    hidden_seed,
     in_place_judge,
     sequence,
 )
 from grader.engine.judge.specs.base import value_judge as vj
+from grader.engine.judge.specs.learning_runs import learning_cases, learning_setups  # noqa: F401
 from grader.engine.judge.specs.model_based import random_mdp
 from grader.engine.judge.specs.public import grader_arg, selfcheck_public
 
 VI_TOL = {"rtol": 1e-5, "atol": 1e-5}
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
-#: how far below the optimum the greedy policy's start value may be
-OPTIMAL_SLACK = {"CliffWalking-v1": 1e-6}
 
 
 def _q_value_iteration(variant: int) -> list[Case]:
@@ -223,153 +214,6 @@ def _update_cases(qid: str, variant: int, sarsa: bool) -> list[Case]:
         one = {**call(Q0, *steps_of(trans[:1], alpha, gamma)[0], check_unchanged=True), **IN_PLACE}
         same_q = in_place_judge(lambda g, w: check.close_array(g, w, name="Q", **EXACT))
         cases.append(Case("hidden", one, same_q, hidden_label=f"one update of a {S}x{A} table"))
-    return cases
-
-
-# ------------------------------------------------------------------------ learning
-def learning_judge(
-    env: EnvArg,
-    n: int,
-    alpha: float,
-    gamma: float,
-    eps: float,
-    seed: int,
-    rule: str,
-    value_check: str | None,
-):
-    caller = "q_learning.q_learning" if rule == "Q-learning" else "q_learning.sarsa"
-
-    def judge(outcome: Outcome, expected) -> check.Verdict:
-        if not outcome.ok:
-            credit = None
-            if traces.stopped_by_grader(outcome.extra):
-                credit = callee_runs.stopped(caller, outcome, env, alpha, gamma, eps, rule)
-            return credit or check.raised(outcome.error or {})
-        trace = traces.get_trace(outcome.extra)
-        if isinstance(trace, check.Verdict):
-            return trace
-        P, R, term, start = traces.model(env)
-        consistent = traces.check_consistent(trace, P, R, term)
-        if not consistent.passed:
-            return consistent
-        shape = P.shape[:2]
-        # the reference rule first, then the common mistakes, so that the behaviour is
-        # judged against the tables the student's own run built (each mistake once)
-        # (each replayed only when needed: a correct table matches the first)
-        if rule == "Q-learning":
-            replays = [
-                lambda: traces.replay_q(trace, shape, alpha, gamma),
-                lambda: traces.replay_sarsa(trace, shape, alpha, gamma),
-            ]
-        else:
-            replays = [
-                lambda: traces.replay_sarsa(trace, shape, alpha, gamma),
-                lambda: traces.replay_sarsa(trace, shape, alpha, gamma, target="max"),
-            ]
-        first = replays[0]()
-        parts = []
-        link = None
-        v = traces.table_verdict(outcome.value, first[0], "Q", rule, len(trace.steps))
-        v.label = "update rule"
-        parts.append((3.0, v))
-        own = traces.own_rows(
-            outcome.value, (first if i == 0 else r() for i, r in enumerate(replays))
-        )
-        if own is None:
-            v = traces.not_judged()
-        else:
-            flags, probs = callee_runs.epsilon_greedy_probe(trace, own[0], eps)
-            v = traces.greedy_rate(trace, flags, probs, eps)
-            if not v.passed:  # the run took what its epsilon_greedy answered: its mistake
-                actions = [st[1] for st in trace.steps]
-                link = callee_runs.followed(
-                    caller, outcome.extra, actions, own[0], eps, len(trace.resets)
-                )
-                v = callees.credited(link) if link is not None else v
-            if own[1]:
-                v.message += traces.MSG_OWN_TABLES
-        v.label = "behaviour"
-        parts.append((1.0, v))
-        v = traces.check_episodes(trace, n, seed, env)
-        v.label = "episodes"
-        parts.append((1.0, v))
-        if value_check is not None:
-            slack = OPTIMAL_SLACK.get(env.env_id, 0.0) if value_check == "optimal" else 1e9
-            v = traces.greedy_policy_check(outcome.value, env, gamma, slack)
-            if not v.passed and link is not None:  # explored as its callee chose
-                v = callees.credited(link)
-            v.label = "greedy policy"
-            parts.append((2.0, v))
-        return check.combine(parts)
-
-    return judge
-
-
-def learning_setups(rule: str):
-    """(env, n_episodes, alpha, gamma, epsilon, value check, public) per case."""
-    big = {"max_episode_steps": 10_000}
-    cliff = EnvArg.of("CliffWalking-v1", record=True)
-    cross = EnvArg.of("rlcourse/Cross-v0", record=True, noise=0.0, **big)
-    grid = EnvArg.of("rlcourse/GridWorld4x3-v0", record=True, **big)
-    # SARSA's greedy policy is not judged by value: with these settings the reference's
-    # own greedy policy loops forever in 15% of seeds (its Q is exact by the replay)
-    first = "optimal" if rule == "Q-learning" else None
-    return [
-        (cliff, 300, 0.5, 1.0, 0.1, first, False),
-        (grid, 200, 0.2, 0.9, 0.2, None, False),
-        (cross, 100, 0.5, 0.9, 1.0, None, False),
-    ]
-
-
-def _public_learning(rule: str):
-    """The self-check's runs: its seeded pair is the gate, its CliffWalking run is judged
-    by the replay of the run (and, for Q-learning, by its greedy policy's value)."""
-
-    def judge_for(entry, plan: dict) -> Case:
-        if plan.get("times") == 2:
-            return gate_case(
-                entry.name,
-                plan,
-                stats.same_twice_judge(
-                    "Q", "seed the first env.reset and your rng with the seed you were given"
-                ),
-            )
-        env, n = (grader_arg(a, record=True) for a in entry.inputs.args)
-        kw = entry.inputs.kwargs
-        value = "optimal" if rule == "Q-learning" and env.env_id in OPTIMAL_SLACK else None
-        return Case(
-            entry.name,
-            plan,
-            learning_judge(
-                env, n, kw["alpha"], kw["gamma"], kw["epsilon"], kw["seed"], rule, value
-            ),
-            public=True,
-            weight=2.0,
-            expect=lambda ref: None,
-        )
-
-    return judge_for
-
-
-def learning_cases(qid: str, variant: int, rule: str) -> list[Case]:
-    cases = selfcheck_public(qid, _public_learning(rule), record=True)
-    for i, (env, n, alpha, gamma, eps, value, public) in enumerate(learning_setups(rule)):
-        seed = hidden_seed(qid, variant, i)
-        label = (
-            f"{env.env_id}, n_episodes = {n}, alpha = {alpha}, gamma = {gamma}, "
-            f"epsilon = {eps}, seed = {seed}"
-        )
-        cases.append(
-            Case(
-                label,
-                call(env, n, alpha=alpha, gamma=gamma, epsilon=eps, seed=seed),
-                learning_judge(env, n, alpha, gamma, eps, seed, rule, value),
-                public=public,
-                weight=2.0,
-                expect=lambda ref: None,
-                hidden_label=f"{env.env_id}, epsilon = {eps}",
-            )
-        )
     return cases
 
 

@@ -8,7 +8,7 @@ charged once, on the update (:func:`own_rows`, :func:`not_judged`).
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,43 +47,64 @@ def replay_td0(trace: Trace, n_states: int, alpha: float, gamma: float) -> np.nd
 
 
 def replay_q(
-    trace: Trace, shape: tuple[int, int], alpha: float, gamma: float
+    trace: Trace,
+    shape: tuple[int, int],
+    alpha: float,
+    gamma: float,
+    update: Callable | None = None,
+    assign: bool = False,
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """Q-learning over the recorded steps: the final Q and, per step, the row of Q the
-    behaviour saw when it chose that step's action (Q before the step's update)."""
-    from solutions.q_learning import q_learning_update
+    behaviour saw when it chose that step's action (Q before the step's update).
+    ``update``: another update rule than the reference's (the student's as it answered,
+    :mod:`.callee_tables`); ``assign``: the loop goes on with the table it returns."""
+    if update is None:
+        from solutions.q_learning import q_learning_update as update
 
     Q = np.zeros(shape)
     rows = []
     for s, a, r, s2, te, _tr in trace.steps:
         rows.append(Q[s].copy())
-        q_learning_update(Q, s, a, r, s2, te, alpha, gamma)
+        out = update(Q, s, a, r, s2, te, alpha, gamma)
+        Q = out if assign else Q
     return Q, rows
 
 
 def replay_sarsa(
-    trace: Trace, shape: tuple[int, int], alpha: float, gamma: float, target: str = "sarsa"
+    trace: Trace,
+    shape: tuple[int, int],
+    alpha: float,
+    gamma: float,
+    target: str = "sarsa",
+    update: Callable | None = None,
+    assign: bool = False,
+    last_action: Any = 0,
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """SARSA over the recorded steps, ``a'`` being the next recorded action.  The next
     action is chosen before the update (Sutton & Barto's order), so the row the
     behaviour saw for step t+1 is taken before update t.  ``target="max"``: the same
     loop with Q-learning's target (a common mistake, replayed to judge behaviour
-    against the tables that mistake built)."""
+    against the tables that mistake built).  ``update``, ``assign``: as for
+    :func:`replay_q`; ``last_action``: the ``a'`` of an episode's last step (chosen but
+    never taken, so not in the recording)."""
     from solutions.q_learning import q_learning_update, sarsa_update
 
+    if update is None:
+        update = sarsa_update
     Q = np.zeros(shape)
     rows = []
     for ep in trace.episodes():
         if ep:
             rows.append(Q[ep[0][0]].copy())
         for i, (s, a, r, s2, te, _tr) in enumerate(ep):
-            a_next = ep[i + 1][1] if i + 1 < len(ep) else 0
+            a_next = ep[i + 1][1] if i + 1 < len(ep) else last_action
             if i + 1 < len(ep):
                 rows.append(Q[s2].copy())
             if target == "max":
                 q_learning_update(Q, s, a, r, s2, te, alpha, gamma)
             else:
-                sarsa_update(Q, s, a, r, s2, a_next, te, alpha, gamma)
+                out = update(Q, s, a, r, s2, a_next, te, alpha, gamma)
+                Q = out if assign else Q
     return Q, rows
 
 

@@ -1,0 +1,88 @@
+"""The tables of a watched call: a digest of each one passed, and what the call changed.
+
+An update rule such as ``q_learning_update(Q, s, a, r, s_next, ...)`` is called once
+per step of a run with the whole table ``Q``: its values at every call would fill the
+record's budget within a few hundred steps.  So a 2-D numeric array among the
+arguments (:func:`is_table`) is recorded as ``{"__table__": digest}`` (:func:`digest`:
+its shape and values, so that the grader, which knows which table a correct caller
+passes at each step, computes the same digest of its own) and, after the call, the
+entries the call changed in it, ``"changed": [[flat index, new value], ...]``.  A
+result that is one of those arrays is ``{"__same__": i}`` (the very object passed as
+argument ``i``); a new array of the shape of argument ``i`` is ``{"__table__": digest,
+"from": i, "changed": ...}`` (where it differs from argument ``i`` as it was passed).
+Plain data, what the worker observed; the grader reads it in
+:mod:`grader.engine.judge.specs.callee_tables`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+from .encoding import _ISFINITE, _JSON_DUMPS, encode
+
+TABLE, SAME, FROM, CHANGED = "__table__", "__same__", "from", "changed"
+
+
+_NDARRAY = None
+
+
+def is_table(x) -> bool:
+    """A 2-D array of numbers (what a table of values or of counts is)."""
+    global _NDARRAY
+    if _NDARRAY is None:
+        import numpy as np
+
+        _NDARRAY = np.ndarray
+    return type(x) is _NDARRAY and x.ndim == 2 and x.dtype.kind in "iuf" and x.size > 0
+
+
+def digest(x) -> str:
+    """The shape and float64 values of a table (``-0.0`` as ``0.0``), hashed."""
+    import numpy as np
+
+    a = np.ascontiguousarray(x, dtype=np.float64) + 0.0
+    h = hashlib.blake2b(repr(a.shape).encode(), digest_size=8)
+    h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _changes(before, after) -> list:
+    import numpy as np
+
+    flat_b, flat_a = before.ravel(), after.ravel()
+    out = []
+    for i in np.flatnonzero(flat_b != flat_a).tolist():
+        v = float(flat_a[i])
+        out.append([i, v if _ISFINITE(v) else encode(v)])
+    return out
+
+
+class Tables:
+    """The tables among one call's arguments, held as they were passed."""
+
+    def __init__(self, args: tuple):
+        self.held = [
+            (i, a, a.copy(), {TABLE: digest(a)}) for i, a in enumerate(args) if is_table(a)
+        ]
+
+    def marks(self) -> dict[int, dict]:
+        """Argument index -> what the record shows for it (filled in by :meth:`after`)."""
+        return {i: mark for i, _a, _b, mark in self.held}
+
+    def after(self, result) -> tuple[dict | None, int]:
+        """Record what the call changed in each table; the result's record when it is
+        one of them or a table of the same shape (else None), and the characters added."""
+        size = 0
+        for _i, a, before, mark in self.held:
+            # (an array resized in place: its changes cannot be told)
+            mark[CHANGED] = _changes(before, a) if a.shape == before.shape else None
+            size += len(_JSON_DUMPS(mark[CHANGED])) + 13
+        for i, a, _before, _mark in self.held:
+            if result is a:
+                return {SAME: i}, size + 16
+        if is_table(result):
+            for i, _a, before, _mark in self.held:
+                if result.shape == before.shape:
+                    value = {TABLE: digest(result), FROM: i, CHANGED: _changes(before, result)}
+                    return value, size + len(_JSON_DUMPS(value))
+        return None, size
