@@ -159,9 +159,10 @@ def book(tmp_path_factory):
 
 
 def test_every_graded_callee_is_covered():
+    from test_callee_explore_run import COVERED as EXPLORE  # judged in this process
     from test_callee_tables import COVERED  # the learning runs' update rules, judged there
 
-    assert {(link.caller, link.callee) for link in LINKS} == COVERED | {
+    assert {(link.caller, link.callee) for link in LINKS} == COVERED | EXPLORE | {
         (caller, callee) for _t, _s, callee, callers in STUDENTS.values() for caller in callers
     }
 

@@ -130,3 +130,101 @@ def _asked(record: Any, row: np.ndarray, eps: float, action: int) -> bool:
         and Q.shape == row.shape
         and bool(np.allclose(Q, row, rtol=1e-7, atol=1e-9))
     )
+
+
+# ------------------------------------------------------------- explore_action in a run
+EXPLORE_ACTION = "exploration.explore_action"
+
+
+def exploration_tables(trace: traces.Trace, shape, alpha: float, gamma: float, k: float, i: int):
+    """Per step, the digests of the Q and N tables the behaviour saw (before the step's
+    update), replaying variant ``i`` of :func:`traces.replay_exploration`'s loop (``i``
+    as the judge numbers them: even counts the visit first, below 2 is optimistic)."""
+    from grader.engine.worker.tables import digest
+
+    count_first, optimistic = i % 2 == 0, i < 2
+    Q, N = np.zeros(shape), np.zeros(shape)
+    out = []
+    for s, a, r, s2, te, _tr in trace.steps:
+        out.append((digest(Q), digest(N)))
+        if count_first:
+            N[s, a] += 1.0
+        if te:
+            target = r
+        else:
+            q2, n2 = Q[s2].tolist(), N[s2].tolist()
+            best = (
+                max(q + k / (m + 1.0) for q, m in zip(q2, n2, strict=True))
+                if optimistic
+                else max(q2)
+            )
+            target = r + gamma * best
+        Q[s, a] = float(Q[s, a]) + alpha * (target - float(Q[s, a]))
+        if not count_first:
+            N[s, a] += 1.0
+    return out
+
+
+def explored(caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, k, variants):
+    """The explore_action callee of ``caller`` when every action the run took was the
+    answer of a call asked with the Q and N tables the run's own update had built at
+    that step (their digests), the step's state and the case's ``k``, in order, one call
+    a step (a record cut short: at least :data:`FOLLOWED_PREFIX` steps of it); else None."""
+    import inspect
+
+    import solutions.exploration as ref
+    from grader.engine.judge.specs.callees import _key
+    from grader.engine.worker.tables import TABLE
+
+    calls = extra.get("calls") if isinstance(extra, dict) else None
+    log_of = calls.get("log") if isinstance(calls, dict) else None
+    if not isinstance(log_of, dict):
+        return None
+    complete = calls.get("complete") is True
+    signature = inspect.signature(ref.explore_action)
+    for link in creditable_links(caller):
+        log = log_of.get(link.name) if link.callee == EXPLORE_ACTION else None
+        # (one call a step, and one more in a run stopped in the step it chose)
+        if not isinstance(log, list) or (complete and not 0 <= len(log) - len(trace.steps) <= 1):
+            continue
+        n = min(len(log), len(trace.steps))
+        if not complete and n < FOLLOWED_PREFIX:
+            continue
+        for i in variants:
+            tables = exploration_tables(
+                traces.Trace(trace.resets, trace.steps[:n]), shape, alpha, gamma, k, i
+            )
+            ok = True
+            for t in range(n):
+                try:
+                    args, kwargs, result, raised = log[t]
+                    got = signature.bind(*args, **kwargs).arguments
+                    Qm, Nm = got["Q"], got["N"]
+                    ok = (
+                        raised is None
+                        and type(result) is int
+                        and result == trace.steps[t][1]
+                        and Qm.get(TABLE) == tables[t][0]
+                        and Nm.get(TABLE) == tables[t][1]
+                        and _key(got["s"]) == _key(trace.steps[t][0])
+                        and _key(got["k"]) == _key(k)
+                    )
+                except (TypeError, ValueError, KeyError, AttributeError):
+                    ok = False
+                if not ok:
+                    break
+            if ok:
+                return link
+    return None
+
+
+def explore_stopped(caller: str, outcome, env, alpha: float, gamma: float, k: float):
+    """A run the grader stopped at its cap after taking, step after step, what its
+    explore_action answered on the tables its loop built: that callee's mistake (the
+    credited verdict), or None."""
+    trace = traces.get_trace(outcome.extra, stopped=True)
+    if not traces.stopped_by_grader(outcome.extra) or isinstance(trace, check.Verdict):
+        return None
+    shape = traces.model(env)[0].shape[:2]
+    link = explored(caller, outcome.extra, trace, shape, alpha, gamma, k, [0, 1])
+    return credited(link) if link is not None else None

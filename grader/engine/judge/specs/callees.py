@@ -161,6 +161,8 @@ LINKS: tuple[Link, ...] = (
     Link("q_learning.sarsa", "bandits.epsilon_greedy", ()),
     Link("q_learning.q_learning", "q_learning.q_learning_update", ()),
     Link("q_learning.sarsa", "q_learning.sarsa_update", ()),
+    # callee_runs.explored: the run took what explore_action answered on its own tables
+    Link("exploration.q_learning_exploration", "exploration.explore_action", ()),
 )
 
 

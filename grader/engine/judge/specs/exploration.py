@@ -23,7 +23,7 @@ import numpy as np
 
 from grader.engine.judge import check
 from grader.engine.judge.codec import EnvArg
-from grader.engine.judge.specs import stats, traces
+from grader.engine.judge.specs import callee_runs, callees, stats, traces
 from grader.engine.judge.specs.base import (
     Case,
     Outcome,
@@ -263,8 +263,9 @@ def _learning_judge(
     env: EnvArg, n: int, alpha: float, gamma: float, k: float, seed: int, value: bool
 ):
     def judge(outcome: Outcome, expected) -> check.Verdict:
-        if not outcome.ok:
-            return check.raised(outcome.error or {})
+        if not outcome.ok:  # stopped at the cap having taken what explore_action chose?
+            stop = callee_runs.explore_stopped(_QLE, outcome, env, alpha, gamma, k)
+            return stop or check.raised(outcome.error or {})
         trace = traces.get_trace(outcome.extra)
         if isinstance(trace, check.Verdict):
             return trace
@@ -294,10 +295,16 @@ def _learning_judge(
         v.label = "update rule"
         parts = [(3.0, v)]
         own = traces.own_rows(outcome.value, (replay(i) for i in range(4)))
+        link = None
         if own is None:
             b = traces.not_judged()
         else:
             b = _explore_behaviour(trace, own[0], k)
+            if not b.passed:  # the actions its explore_action chose: that one's mistake
+                link = callee_runs.explored(
+                    _QLE, outcome.extra, trace, shape, alpha, gamma, k, [own[1]]
+                )
+                b = callees.credited(link) if link is not None else b
             if own[1] >= 2:
                 b.message += traces.MSG_OWN_TABLES
         b.label = "behaviour"
@@ -307,11 +314,15 @@ def _learning_judge(
         parts.append((1.0, e))
         if value:
             g = traces.greedy_policy_check(outcome.value, env, gamma, 1e-6)
+            g = callees.credited(link) if not g.passed and link is not None else g
             g.label = "greedy policy"
             parts.append((2.0, g))
         return check.combine(parts)
 
     return judge
+
+
+_QLE = "exploration.q_learning_exploration"
 
 
 def exploration_setups():

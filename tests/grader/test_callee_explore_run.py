@@ -1,0 +1,88 @@
+"""``explore_action`` inside ``q_learning_exploration`` graded on its own: a wrong
+``explore_action`` beside a correct ``q_learning_exploration`` (which calls it, as the
+notebook asks) costs points only in ``explore_action``; the caller keeps full marks and
+names it; a caller wrong by itself beside the same callee still loses points.  Judged in
+this process through the engine's own functions (:mod:`test_callee_tables`)."""
+
+from __future__ import annotations
+
+import inspect
+
+import pytest
+from test_callee_tables import _grade
+
+import solutions.exploration
+from grader.engine.judge.specs.callees import MSG_CALLEE_QUESTION
+
+COVERED = {("exploration.q_learning_exploration", "exploration.explore_action")}
+QID = "exploration.q_learning_exploration"
+
+#: ties go to the highest index (the docstring says the lowest)
+HIGHEST_TIE = """
+def explore_action(Q, N, s, k):
+    f = Q[s] + k / (N[s] + 1.0)
+    return int(len(f) - 1 - np.argmax(f[::-1]))
+"""
+#: ignores the visit counts: no exploration bonus at all
+NO_BONUS = """
+def explore_action(Q, N, s, k):
+    return int(np.argmax(Q[s]))
+"""
+#: a correct caller written otherwise: int counts, the target through exploration_function
+OTHERWISE = """
+def q_learning_exploration(env, n_episodes, *, alpha, gamma, k, seed):
+    n_s, n_a = env.observation_space.n, env.action_space.n
+    Q = np.zeros((n_s, n_a))
+    N = np.zeros((n_s, n_a), dtype=int)
+    for episode in range(n_episodes):
+        s, _ = env.reset(seed=seed) if episode == 0 else env.reset()
+        done = False
+        while not done:
+            a = explore_action(Q, N, s, k)
+            s2, r, terminated, truncated, _ = env.step(a)
+            N[s, a] += 1
+            best = max(exploration_function(Q[s2, b], N[s2, b], k) for b in range(n_a))
+            target = r if terminated else r + gamma * best
+            Q[s, a] += alpha * (target - Q[s, a])
+            s, done = s2, terminated or truncated
+    return Q
+"""
+#: wrong by itself: the plain max Q(s') target, without the optimism
+PLAIN_TARGET = OTHERWISE.replace(
+    "max(exploration_function(Q[s2, b], N[s2, b], k) for b in range(n_a))", "np.max(Q[s2])"
+)
+
+
+def _namespace(*sources: str) -> dict:
+    ns: dict = {}
+    exec(inspect.getsource(solutions.exploration), ns)
+    for source in sources:
+        exec(source, ns)
+    return ns
+
+
+@pytest.mark.parametrize(
+    ("callee", "caller"),
+    [(HIGHEST_TIE, None), (HIGHEST_TIE, OTHERWISE), (NO_BONUS, OTHERWISE)],
+    ids=["highest-tie", "highest-tie-otherwise", "no-bonus-otherwise"],
+)
+def test_a_wrong_explore_action_costs_points_only_in_its_own_question(callee, caller):
+    ns = _namespace(*([callee] + ([caller] if caller else [])))
+    own = _grade("exploration.explore_action", ns)
+    assert own.points < own.max_points
+    got = _grade(QID, ns)
+    assert got.points == got.max_points, [(c.label, c.message, c.parts) for c in got.cases]
+    note = MSG_CALLEE_QUESTION.format(callee="explore_action", notebook="06_exploration.ipynb")
+    assert got.message.endswith(note)
+
+
+@pytest.mark.parametrize("callee", [HIGHEST_TIE, None], ids=["wrong-callee", "right-callee"])
+def test_a_wrong_caller_beside_explore_action_still_loses_points(callee):
+    ns = _namespace(*([callee] if callee else []), PLAIN_TARGET)
+    got = _grade(QID, ns, "GridWorld")
+    assert got.points < got.max_points, got.message
+
+
+def test_the_reference_keeps_full_marks_naming_nothing():
+    got = _grade(QID, _namespace())
+    assert got.points == got.max_points and "judged with your" not in got.message
