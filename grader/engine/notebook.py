@@ -16,7 +16,7 @@ import re
 from collections.abc import Mapping
 
 from assignments.questions import TOPICS, Question, questions_for
-from grader.engine import guard, profile, shares
+from grader.engine import graded_callees, guard, profile, shares
 from grader.engine.extract import MSG_LEFT_OUT, Extraction, extract
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge.score import _static_answer, empty, judge_question
@@ -36,6 +36,10 @@ MSG_CALLS_ELSEWHERE = (
 NOTE_BORROWED = (
     "{name} is not defined here (or still a stub): your {name} from {file} (cell {cell}) "
     "was used, as the notebook asks you to paste it"
+)
+MSG_NOT_GRADED_CALLEE = (
+    "; it calls your {callee} of this notebook, which is not the one graded in "
+    "{notebook}: its mistakes count here (paste the graded one, or fix both)"
 )
 MSG_NEEDS_FAILED = "; it needs cell {cell}, line {lineno}, which raised {type}: {message}"
 #: the grader's own CPU seconds for judging one question's results (the reference's
@@ -152,6 +156,7 @@ def grade_notebook(
             else:
                 to_run.append(q)
     notes = list(tnb.notes) + list(ext.notes)
+    foreign: set[str] = set()
     if to_run:
         if sandbox is None:
             raise ValueError("a sandbox is needed to run student code")
@@ -179,6 +184,7 @@ def grade_notebook(
                 echo.append(e_plan)
         limits = {q.id: q.time_limit for q in to_run}
         p_run, h_run, e_run = sandbox.run_apart(statements, public, hidden, limits, echo=echo)
+        foreign = graded_callees.not_graded_here(ext, tnb.topic, others)
         notes += _notes_of_run(p_run.notes)  # the hidden worker's notes are never shown
         failed = _failed_statements(ext, p_run.notes)
         for q in to_run:
@@ -190,16 +196,31 @@ def grade_notebook(
                 q.time_limit,
                 e_run.questions.get(q.id),
             )
-            with profile.stage("judging", q.id):
+            with profile.stage("judging", q.id), callees.not_graded_here(foreign):
                 grades[q.id] = judge_within_budget(q, run)
             callees.name_callees(q.id, grades[q.id])
+            _explain_not_graded(ext, q, grades[q.id], foreign)
             _explain_failed_statement(ext, q, grades[q.id], failed)
-    _explain_knock_on(ext, questions, grades, earlier or {})
+    _explain_knock_on(ext, questions, grades, earlier or {}, foreign)
     explain_left_out(ext, grades.values())
     ordered = {q.id: grades[q.id] for q in questions}
     if all(g.status == "passed" for g in ordered.values()):
         notes = list(tnb.notes)  # what the grader did explains no lost point: say nothing
     return NotebookGrade(tnb.topic, tnb.file, ordered, notes)
+
+
+def _explain_not_graded(ext: Extraction, q: Question, g: QuestionGrade, foreign: set) -> None:
+    from assignments.questions import NOTEBOOKS, QUESTIONS
+
+    info = ext.functions.get(q.name)
+    if g.status == "passed" or info is None:
+        return
+    for other in QUESTIONS:
+        if other.name in foreign and other.name in info.calls:
+            g.message += MSG_NOT_GRADED_CALLEE.format(
+                callee=other.name, notebook=NOTEBOOKS[other.topic]
+            )
+            return
 
 
 def judge_within_budget(q: Question, run, seconds: float | None = None) -> QuestionGrade:
@@ -301,16 +322,18 @@ def _explain_knock_on(
     questions: list[Question],
     grades: dict[str, QuestionGrade],
     earlier: Mapping[str, QuestionGrade],
+    foreign: set[str] = frozenset(),
 ) -> None:
     """Say so when a failing function calls another graded function that fails too, in
-    this notebook or in an earlier one (named)."""
+    this notebook or in an earlier one (named; not when the one that ran here is not
+    the graded one: :data:`MSG_NOT_GRADED_CALLEE` says so)."""
     from assignments.questions import NOTEBOOKS, get_question
 
     lost = ("partial", "failed", "error", "not_attempted", "timeout")
     by_name = {}
     for qid, other in earlier.items():
         q = get_question(qid)
-        if q.kind == "function" and other.status in lost:
+        if q.kind == "function" and other.status in lost and q.name not in foreign:
             by_name[q.name] = MSG_CALLS_ELSEWHERE.format(callee=q.name, notebook=NOTEBOOKS[q.topic])
     for q in questions:
         if q.kind == "function" and grades[q.id].status in lost:

@@ -13,6 +13,7 @@ from fixtures.variants import MISTAKES
 
 from assignments.questions import NOTEBOOKS, get_question
 from grader.engine.judge.specs.callees import LINKS, MSG_CALLEE_QUESTION, REASON_CALLEE
+from grader.engine.notebook import MSG_NOT_GRADED_CALLEE
 
 
 def _mistake(name: str) -> dict[str, str]:
@@ -47,6 +48,10 @@ def mc_evaluate(episodes, gamma=1.0, first_visit=False):
 """
 
 INVERTED_EPSILON = _mistake("inverted_epsilon")["epsilon_greedy"]
+INVERTED_RESTYLED = INVERTED_EPSILON.replace(
+    "    Q = np.asarray(Q)\n",
+    '    """Pasted from notebook 01."""\n    Q = np.asarray(Q)  # estimates\n\n',
+)
 #: a q_learning that overrides its callee's answer: too greedy with a right callee
 OVERRIDES_ITS_CALLEE = """
 def q_learning(env, n_episodes, *, alpha, gamma, epsilon, seed):
@@ -124,6 +129,14 @@ CONTROLS = {
             standalone=False,
         ),
     },
+    # a paste into 05 that is not notebook 01's graded (correct) epsilon_greedy: 05's own
+    # code, charged in its callers (attack of the graded-callee rule)
+    "pasted_differs": {
+        "bandits": notebook("bandits"),
+        "q_learning": notebook(
+            "q_learning", {"epsilon_greedy": INVERTED_EPSILON}, standalone=False
+        ),
+    },
     # a wrong caller beside the wrong callee: both charged (attack)
     "both_wrong": {
         "direct_evaluation": notebook(
@@ -149,9 +162,10 @@ def book(tmp_path_factory):
         name: {topic: notebook(topic, sources, standalone=False)}
         for name, (topic, sources, _c, _cs) in STUDENTS.items()
     }
-    # the callee of another notebook, pasted into the callers' notebook as it asks
+    # the callee of another notebook, pasted into the callers' notebook as it asks (the
+    # same code written out otherwise: it is the graded one)
     students["wrong_epsilon_greedy"]["q_learning"] = notebook(
-        "q_learning", {"epsilon_greedy": INVERTED_EPSILON}, standalone=False
+        "q_learning", {"epsilon_greedy": INVERTED_RESTYLED}, standalone=False
     )
     students.update(CONTROLS)
     subs = write_class(root / "subs", students)
@@ -200,6 +214,15 @@ def test_a_run_not_taking_its_callees_answers_is_still_charged(book):
     assert got["bandits.epsilon_greedy"]["points"] < 1
     assert got["q_learning.q_learning"]["points"] < get_question("q_learning.q_learning").points
     assert got["q_learning.sarsa"]["points"] == get_question("q_learning.sarsa").points
+
+
+def test_a_wrong_paste_that_is_not_the_graded_callee_is_charged_in_its_callers(book):
+    got = book["students"]["pasted_differs"]["questions"]
+    assert got["bandits.epsilon_greedy"]["points"] == 2
+    note = MSG_NOT_GRADED_CALLEE.format(callee="epsilon_greedy", notebook="01_bandits.ipynb")
+    for qid in ("q_learning.q_learning", "q_learning.sarsa"):
+        assert got[qid]["points"] < get_question(qid).points, got[qid]
+        assert got[qid]["message"].endswith(note), got[qid]["message"]
 
 
 def test_a_wrong_caller_beside_a_wrong_callee_is_still_charged(book):
