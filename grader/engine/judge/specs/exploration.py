@@ -35,6 +35,7 @@ from grader.engine.judge.specs.base import (
 )
 from grader.engine.judge.specs.base import value_judge as vj
 from grader.engine.judge.specs.public import selfcheck_public
+from grader.engine.judge.specs.ucb_inputs import small_t_inputs
 
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
 TIE_TOL = 1e-9
@@ -211,18 +212,9 @@ def _ucb_action(variant: int) -> list[Case]:
         made += 1
     # "ln t": inputs where ln(t - 1) (the count before this step) or ln(t + 1) would
     # choose another arm, at small t where the two differ most
-    made = 0
-    while made < 3:
-        k = int(rng.integers(3, 6))
-        N = rng.integers(1, 4, size=k)
-        Q = np.round(rng.normal(scale=0.3, size=k), 2)
-        t, c = int(N.sum()) + 1, float(np.round(rng.uniform(0.5, 2), 1))
-        scores = Q + c * np.sqrt(np.log(t) / N)
-        others = {int(np.argmax(Q + c * np.sqrt(np.log(t2) / N))) for t2 in (t - 1, t + 1)}
-        if not _clear_argmax(scores) or int(np.argmax(scores)) in others:
-            continue
-        cases.append(Case("hidden", call(Q, N, t, c), judge, hidden_label=f"{k} arms, a small t"))
-        made += 1
+    for Q, N, t, c in small_t_inputs(rng, 3):
+        label = f"{len(Q)} arms, a small t"
+        cases.append(Case("hidden", call(Q, N, t, c), judge, hidden_label=label))
     return cases
 
 
