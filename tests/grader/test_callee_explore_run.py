@@ -62,15 +62,16 @@ def _namespace(*sources: str) -> dict:
 
 
 @pytest.mark.parametrize(
-    ("callee", "caller"),
-    [(HIGHEST_TIE, None), (HIGHEST_TIE, OTHERWISE), (NO_BONUS, OTHERWISE)],
+    ("callee", "caller", "only"),
+    [(HIGHEST_TIE, None, None), (HIGHEST_TIE, OTHERWISE, ""), (NO_BONUS, OTHERWISE, "")],
     ids=["highest-tie", "highest-tie-otherwise", "no-bonus-otherwise"],
 )
-def test_a_wrong_explore_action_costs_points_only_in_its_own_question(callee, caller):
+def test_a_wrong_explore_action_costs_points_only_in_its_own_question(callee, caller, only):
+    """(``only=""``: the hidden cases, which carry the points; the first runs them all.)"""
     ns = _namespace(*([callee] + ([caller] if caller else [])))
     own = _grade("exploration.explore_action", ns)
     assert own.points < own.max_points
-    got = _grade(QID, ns)
+    got = _grade(QID, ns, only)
     assert got.points == got.max_points, [(c.label, c.message, c.parts) for c in got.cases]
     note = MSG_CALLEE_QUESTION.format(callee="explore_action", notebook="06_exploration.ipynb")
     assert got.message.endswith(note)

@@ -131,7 +131,7 @@ def _names(grade, callee: str) -> bool:
             "q_learning.q_learning",
             [SAME_ACTION, ASSIGNS],
             "q_learning.q_learning_update",
-            None,
+            "",
             CAP,
         ),
         ("q_learning.sarsa", [SARSA_USES_MAX], "q_learning.sarsa_update", "", CAP),

@@ -16,7 +16,7 @@ Plain data, what the worker observed; the grader reads it in
 
 from __future__ import annotations
 
-import hashlib
+import zlib
 
 from .encoding import _ISFINITE, _JSON_DUMPS, encode
 
@@ -37,13 +37,15 @@ def is_table(x) -> bool:
 
 
 def digest(x) -> str:
-    """The shape and float64 values of a table (``-0.0`` as ``0.0``), hashed."""
+    """The shape and float64 values of a table (``-0.0`` as ``0.0``), as two 32-bit
+    checksums of their bytes (a call a step: it must cost next to nothing; the digest
+    only tells the grader whether a caller passed the table it expects, never why)."""
     import numpy as np
 
-    a = np.ascontiguousarray(x, dtype=np.float64) + 0.0
-    h = hashlib.blake2b(repr(a.shape).encode(), digest_size=8)
-    h.update(a.tobytes())
-    return h.hexdigest()
+    a = (x if x.dtype == np.float64 else np.asarray(x, dtype=np.float64)) + 0.0
+    data = a.tobytes()
+    start = zlib.crc32(repr(a.shape).encode())
+    return f"{zlib.crc32(data, start):08x}{zlib.adler32(data):08x}"
 
 
 def _changes(before, after) -> list:
