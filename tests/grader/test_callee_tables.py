@@ -224,6 +224,7 @@ def test_the_watch_records_a_table_by_digest_and_changes():
     for _ in range(WATCH_PREFIX + 10):
         ns["q_learning_update"](Q, 0, 1, -1.0, 2, False, 0.5, 0.9)
     record = watch.stop()
+    assert watch.chars >= len(json.dumps(record["log"]))  # the budget errs on the safe side
     assert record["complete"] and record["log"]["q_learning_update"][0][2] == {"__same__": 0}
     assert record["log"]["q_learning_update"][0][0][0]["changed"] == [[1, -0.5]]
     watch = _Watch(["q_learning_update"], ns, {})

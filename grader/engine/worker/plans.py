@@ -13,7 +13,7 @@ from __future__ import annotations
 import traceback
 
 from .encoding import _ISFINITE, _JSON_DUMPS, DEFAULT_LIMITS, ValueTooLarge, encode
-from .tables import Tables
+from .tables import tables_of
 
 
 def decode_arg(x, ctx: _Context):
@@ -241,8 +241,9 @@ class _Watch:
             record = tables = None
             if not self.full:
                 try:
-                    tables = Tables(args)
-                    record, size = _light_all(args, kwargs, lim, tables.marks())
+                    tables = tables_of(args)
+                    marks = tables.marks() if tables is not None else None
+                    record, size = _light_all(args, kwargs, lim, marks)
                 except ValueTooLarge:
                     self.full = True
             try:
@@ -250,12 +251,12 @@ class _Watch:
             except BaseException as exc:
                 if record is not None:
                     kind = describe_exception(exc)["type"]
-                    size += tables.after(None)[1]
+                    size += tables.after(None)[1] if tables is not None else 0
                     self._add(log, [*record, None, kind], size + len(kind) + 10)
                 raise
             if record is not None:
                 try:
-                    value, more = tables.after(result)
+                    value, more = tables.after(result) if tables is not None else (None, 0)
                     if value is None:
                         value, plain = _light(result, lim)
                         more += plain

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import zlib
 
-from .encoding import _ISFINITE, _JSON_DUMPS, encode
+from .encoding import _ISFINITE, encode
 
 TABLE, SAME, FROM, CHANGED = "__table__", "__same__", "from", "changed"
 
@@ -59,6 +59,30 @@ def _changes(before, after) -> list:
     return out
 
 
+def _size(changed: list | None) -> int:
+    """At least the characters of ``changed`` as JSON (a finite float's repr is its JSON;
+    other values are tagged, about 30 characters)."""
+    if changed is None:
+        return 4
+    return 2 + sum(
+        len(repr(i)) + (len(repr(v)) if type(v) is float else 30) + 6 for i, v in changed
+    )
+
+
+def tables_of(args: tuple):
+    """The :class:`Tables` of a call's arguments, or None when it passes no table (most
+    calls: a row, a number; checked without a call per argument)."""
+    global _NDARRAY
+    if _NDARRAY is None:
+        import numpy as np
+
+        _NDARRAY = np.ndarray
+    for a in args:
+        if type(a) is _NDARRAY and a.ndim == 2:
+            return Tables(args)
+    return None
+
+
 class Tables:
     """The tables among one call's arguments, held as they were passed."""
 
@@ -78,13 +102,14 @@ class Tables:
         for _i, a, before, mark in self.held:
             # (an array resized in place: its changes cannot be told)
             mark[CHANGED] = _changes(before, a) if a.shape == before.shape else None
-            size += len(_JSON_DUMPS(mark[CHANGED])) + 13
+            size += _size(mark[CHANGED]) + 13
         for i, a, _before, _mark in self.held:
             if result is a:
                 return {SAME: i}, size + 16
         if is_table(result):
             for i, _a, before, _mark in self.held:
                 if result.shape == before.shape:
-                    value = {TABLE: digest(result), FROM: i, CHANGED: _changes(before, result)}
-                    return value, size + len(_JSON_DUMPS(value))
+                    changed = _changes(before, result)
+                    value = {TABLE: digest(result), FROM: i, CHANGED: changed}
+                    return value, size + 50 + _size(changed)
         return None, size
