@@ -9,12 +9,15 @@ from __future__ import annotations
 import inspect
 
 import pytest
-from test_callee_tables import _grade
+from test_callee_tables import CAP, SHORT_CAP, _grade
 
 import solutions.exploration
 from grader.engine.judge.specs.callees import MSG_CALLEE_QUESTION
 
-COVERED = {("exploration.q_learning_exploration", "exploration.explore_action")}
+COVERED = {
+    ("exploration.q_learning_exploration", "exploration.explore_action"),
+    ("exploration.q_learning_exploration", "exploration.exploration_function"),
+}
 QID = "exploration.q_learning_exploration"
 
 #: ties go to the highest index (the docstring says the lowest)
@@ -47,6 +50,18 @@ def q_learning_exploration(env, n_episodes, *, alpha, gamma, k, seed):
             s, done = s2, terminated or truncated
     return Q
 """
+#: the count shifted twice
+SHIFTED_TWICE = """
+def exploration_function(u, n, k):
+    return u + k / (n + 2)
+"""
+#: explore_action through the exploration function, one call per action
+VIA_F = """
+def explore_action(Q, N, s, k):
+    return int(np.argmax([exploration_function(Q[s, a], N[s, a], k) for a in range(Q.shape[1])]))
+"""
+#: wrong by itself beside the same exploration_function: no discount on the target
+NO_GAMMA = OTHERWISE.replace("r + gamma * best", "r + best")
 #: wrong by itself: the plain max Q(s') target, without the optimism
 PLAIN_TARGET = OTHERWISE.replace(
     "max(exploration_function(Q[s2, b], N[s2, b], k) for b in range(n_a))", "np.max(Q[s2])"
@@ -63,15 +78,17 @@ def _namespace(*sources: str) -> dict:
 
 @pytest.mark.parametrize(
     ("callee", "caller", "only"),
-    [(HIGHEST_TIE, None, None), (HIGHEST_TIE, OTHERWISE, ""), (NO_BONUS, OTHERWISE, "")],
-    ids=["highest-tie", "highest-tie-otherwise", "no-bonus-otherwise"],
+    [(HIGHEST_TIE, None, None), (HIGHEST_TIE, OTHERWISE, ""), (NO_BONUS, None, "")],
+    ids=["highest-tie", "highest-tie-otherwise", "no-bonus-stopped"],
 )
 def test_a_wrong_explore_action_costs_points_only_in_its_own_question(callee, caller, only):
-    """(``only=""``: the hidden cases, which carry the points; the first runs them all.)"""
+    """(``only=""``: the hidden cases, which carry the points; the first runs them all.
+    Without the bonus the runs never end: the grader's stop, here at 3,000 steps, is
+    the callee's.)"""
     ns = _namespace(*([callee] + ([caller] if caller else [])))
     own = _grade("exploration.explore_action", ns)
     assert own.points < own.max_points
-    got = _grade(QID, ns, only)
+    got = _grade(QID, ns, only, SHORT_CAP if callee is NO_BONUS else CAP)
     assert got.points == got.max_points, [(c.label, c.message, c.parts) for c in got.cases]
     note = MSG_CALLEE_QUESTION.format(callee="explore_action", notebook="06_exploration.ipynb")
     assert got.message.endswith(note)
@@ -87,3 +104,25 @@ def test_a_wrong_caller_beside_explore_action_still_loses_points(callee):
 def test_the_reference_keeps_full_marks_naming_nothing():
     got = _grade(QID, _namespace())
     assert got.points == got.max_points and "judged with your" not in got.message
+
+
+@pytest.mark.parametrize("explore", [None, VIA_F], ids=["inline-explore", "explore-via-f"])
+def test_a_wrong_exploration_function_in_the_target_costs_points_only_in_its_own_question(
+    explore,
+):
+    ns = _namespace(SHIFTED_TWICE, *([explore] if explore else []), OTHERWISE)
+    own = _grade("exploration.exploration_function", ns)
+    assert own.points < own.max_points
+    got = _grade(QID, ns, "")
+    assert got.points == got.max_points, [(c.label, c.message, c.parts) for c in got.cases]
+    note = MSG_CALLEE_QUESTION.format(
+        callee="exploration_function", notebook="06_exploration.ipynb"
+    )
+    assert note in got.message
+
+
+@pytest.mark.parametrize("f", [SHIFTED_TWICE, None], ids=["wrong-f", "right-f"])
+def test_a_caller_wrong_by_itself_beside_its_exploration_function_still_loses_points(f):
+    ns = _namespace(*([f] if f else []), NO_GAMMA)
+    got = _grade(QID, ns, "GridWorld")
+    assert got.points < got.max_points, got.message

@@ -206,7 +206,7 @@ def _run_call(fn, plan, ctx, lim, extra, namespace=None):
 #: at most this many calls of a watched function per case, and this many characters
 #: of them and of the case's steps together (about 32 a step: 14,000 steps of two
 #: watched calls fit); a longer run keeps the first WATCH_PREFIX calls of each
-WATCH_CALLS = 15_000
+WATCH_CALLS = 50_000
 WATCH_CHARS = 4_500_000
 TRACE_STEP_CHARS = 32
 WATCH_PREFIX = 3_300

@@ -136,7 +136,67 @@ def _asked(record: Any, row: np.ndarray, eps: float, action: int) -> bool:
 EXPLORE_ACTION = "exploration.explore_action"
 
 
-def exploration_tables(trace: traces.Trace, shape, alpha: float, gamma: float, k: float, i: int):
+EXPLORATION_FUNCTION = "exploration.exploration_function"
+
+
+class _Miss(Exception):
+    """The student's exploration function was never asked this."""
+
+
+def recorded_f(log: list):
+    """The student's exploration function as it answered the run's calls, by their
+    arguments (bound to ``(u, n, k)``; numbers as numbers, an int count as its float)."""
+    import inspect
+
+    import solutions.exploration as ref
+    from grader.engine.judge.specs.callees import _key
+
+    signature, answers = inspect.signature(ref.exploration_function), {}
+    for record in log:
+        try:
+            args, kwargs, result, raised = record
+            bound = signature.bind(*args, **kwargs).arguments
+        except (TypeError, ValueError):
+            continue
+        if raised is None and type(result) is float:
+            answers.setdefault(tuple(_key(v) for v in bound.values()), result)
+
+    def f(u, n, k):
+        found = answers.get((_key(u), _key(n), _key(k)))
+        if found is None:
+            raise _Miss
+        return found
+
+    return f
+
+
+def f_credit(caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, k, got):
+    """``(link, rows, f, count_first)`` when the returned table is what the reference
+    update builds with the optimistic values the student's exploration function gave
+    (every one it was asked), in either order of the count; else None."""
+    calls = extra.get("calls") if isinstance(extra, dict) else None
+    if not isinstance(calls, dict) or calls.get("complete") is not True:
+        return None
+    for link in creditable_links(caller):
+        log = calls["log"].get(link.name) if link.callee == EXPLORATION_FUNCTION else None
+        if not isinstance(log, list) or not log:
+            continue
+        f = recorded_f(log)
+        for count_first in (True, False):
+            try:
+                Q, rows = traces.replay_exploration(
+                    trace, shape, alpha, gamma, k, count_first=count_first, f=f
+                )
+            except _Miss:
+                continue
+            if check.close_array(got, Q, name="Q", rtol=1e-7, atol=1e-9).passed:
+                return link, rows, f, count_first
+    return None
+
+
+def exploration_tables(
+    trace: traces.Trace, shape, alpha: float, gamma: float, k: float, i: int, f=None
+):
     """Per step, the digests of the Q and N tables the behaviour saw (before the step's
     update), replaying variant ``i`` of :func:`traces.replay_exploration`'s loop (``i``
     as the judge numbers them: even counts the visit first, below 2 is optimistic)."""
@@ -153,11 +213,12 @@ def exploration_tables(trace: traces.Trace, shape, alpha: float, gamma: float, k
             target = r
         else:
             q2, n2 = Q[s2].tolist(), N[s2].tolist()
-            best = (
-                max(q + k / (m + 1.0) for q, m in zip(q2, n2, strict=True))
-                if optimistic
-                else max(q2)
-            )
+            if optimistic and f is not None:
+                best = max(f(q, m, k) for q, m in zip(q2, n2, strict=True))
+            elif optimistic:
+                best = max(q + k / (m + 1.0) for q, m in zip(q2, n2, strict=True))
+            else:
+                best = max(q2)
             target = r + gamma * best
         Q[s, a] = float(Q[s, a]) + alpha * (target - float(Q[s, a]))
         if not count_first:
@@ -165,7 +226,9 @@ def exploration_tables(trace: traces.Trace, shape, alpha: float, gamma: float, k
     return out
 
 
-def explored(caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, k, variants):
+def explored(
+    caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, k, variants, f=None
+):
     """The explore_action callee of ``caller`` when every action the run took was the
     answer of a call asked with the Q and N tables the run's own update had built at
     that step (their digests), the step's state and the case's ``k``, in order, one call
@@ -191,9 +254,11 @@ def explored(caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, 
         if not complete and n < FOLLOWED_PREFIX:
             continue
         for i in variants:
-            tables = exploration_tables(
-                traces.Trace(trace.resets, trace.steps[:n]), shape, alpha, gamma, k, i
-            )
+            try:
+                prefix = traces.Trace(trace.resets, trace.steps[:n])
+                tables = exploration_tables(prefix, shape, alpha, gamma, k, i, f)
+            except _Miss:
+                continue
             ok = True
             for t in range(n):
                 try:

@@ -163,6 +163,8 @@ LINKS: tuple[Link, ...] = (
     Link("q_learning.sarsa", "q_learning.sarsa_update", ()),
     # callee_runs.explored: the run took what explore_action answered on its own tables
     Link("exploration.q_learning_exploration", "exploration.explore_action", ()),
+    # callee_runs.f_credit: the update right for the optimistic values it was given
+    Link("exploration.q_learning_exploration", "exploration.exploration_function", ()),
 )
 
 

@@ -284,17 +284,25 @@ def _learning_judge(
             w = traces.table_verdict(outcome.value, replay(1)[0], "Q", rule, len(trace.steps))
             if w.passed:
                 v = w
+        fc = None  # right for the optimistic values its exploration_function gave?
+        if not v.passed:
+            fc = callee_runs.f_credit(
+                _QLE, outcome.extra, trace, shape, alpha, gamma, k, outcome.value
+            )
+            v = callees.credited(fc[0]) if fc is not None else v
         v.label = "update rule"
         parts = [(3.0, v)]
-        own = traces.own_rows(outcome.value, (replay(i) for i in range(4)))
+        own = (fc[1], 0 if fc[3] else 1) if fc is not None else None
+        own = own or traces.own_rows(outcome.value, (replay(i) for i in range(4)))
         link = None
         if own is None:
             b = traces.not_judged()
         else:
             b = _explore_behaviour(trace, own[0], k)
             if not b.passed:  # the actions its explore_action chose: that one's mistake
+                f = fc[2] if fc is not None else None
                 link = callee_runs.explored(
-                    _QLE, outcome.extra, trace, shape, alpha, gamma, k, [own[1]]
+                    _QLE, outcome.extra, trace, shape, alpha, gamma, k, [own[1]], f
                 )
                 b = callees.credited(link) if link is not None else b
             if own[1] >= 2:
@@ -306,6 +314,7 @@ def _learning_judge(
         parts.append((1.0, e))
         if value:
             g = traces.greedy_policy_check(outcome.value, env, gamma, 1e-6)
+            link = link or (fc[0] if fc is not None else None)
             g = callees.credited(link) if not g.passed and link is not None else g
             g.label = "greedy policy"
             parts.append((2.0, g))

@@ -116,13 +116,15 @@ def replay_exploration(
     k: float,
     count_first: bool = True,
     optimistic: bool = True,
+    f: Callable | None = None,
 ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
     """Q-learning with the exploration function; and the ``Q[s]``, ``N[s]`` rows the
     behaviour saw at each step (two arrays, a row per step).  ``count_first``: N(s, a)
     is incremented before the target is formed (the contract); the other order is
     accepted too (it only matters when s' = s).  ``optimistic=False``: the plain
     ``max Q(s')`` target (a common mistake, replayed to judge behaviour against the
-    tables that mistake built).
+    tables that mistake built).  ``f``: the optimistic values from another function
+    than ``u + k / (n + 1)`` (the student's, as it answered: :mod:`.callee_runs`).
 
     Plain Python floats, not numpy scalars: the same IEEE arithmetic in the same
     order (so the same table to the last bit), several times faster on rows of a
@@ -140,7 +142,9 @@ def replay_exploration(
             target = r
         else:
             q2 = Q[s2]
-            if optimistic:
+            if optimistic and f is not None:  # the student's exploration function's answers
+                best = max(f(q, m, k) for q, m in zip(q2, N[s2], strict=True))
+            elif optimistic:
                 best = max(q + k / (m + 1.0) for q, m in zip(q2, N[s2], strict=True))
             else:
                 best = max(q2)
