@@ -187,7 +187,7 @@ def f_credit(caller: str, extra: Any, trace: traces.Trace, shape, alpha, gamma, 
                 Q, rows = traces.replay_exploration(
                     trace, shape, alpha, gamma, k, count_first=count_first, f=f
                 )
-            except _Miss:
+            except Exception:  # noqa: BLE001 -- a value never asked, or no number
                 continue
             if check.close_array(got, Q, name="Q", rtol=1e-7, atol=1e-9).passed:
                 return link, rows, f, count_first
@@ -257,7 +257,7 @@ def explored(
             try:
                 prefix = traces.Trace(trace.resets, trace.steps[:n])
                 tables = exploration_tables(prefix, shape, alpha, gamma, k, i, f)
-            except _Miss:
+            except Exception:  # noqa: BLE001 -- a value never asked, or no number
                 continue
             ok = True
             for t in range(n):

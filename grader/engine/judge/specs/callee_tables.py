@@ -128,7 +128,7 @@ def replay_with(link: Link, log: list, trace: traces.Trace, shape, alpha, gamma,
             )
         else:
             out = traces.replay_q(trace, shape, alpha, gamma, update=stand_in, assign=assign)
-    except (Miss, TypeError, ValueError, IndexError, AttributeError):
+    except Exception:  # noqa: BLE001 -- a miss, or a record no correct caller makes
         return None
     if stand_in.i != len(log) or not isinstance(out[0], np.ndarray):
         return None  # more calls than the reference loop makes
