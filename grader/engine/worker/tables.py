@@ -18,21 +18,19 @@ from __future__ import annotations
 
 import zlib
 
+import numpy as _np  # bound before any student code runs (it may patch numpy's names)
+
 from .encoding import _ISFINITE, encode
 
 TABLE, SAME, FROM, CHANGED = "__table__", "__same__", "from", "changed"
 
-
-_NDARRAY = None
+_NDARRAY, _F64 = _np.ndarray, _np.dtype(_np.float64)
+#: the checksum of each table shape seen, the start of its digest (a few shapes a run)
+_SHAPE_START: dict[tuple, int] = {}
 
 
 def is_table(x) -> bool:
     """A 2-D array of numbers (what a table of values or of counts is)."""
-    global _NDARRAY
-    if _NDARRAY is None:
-        import numpy as np
-
-        _NDARRAY = np.ndarray
     return type(x) is _NDARRAY and x.ndim == 2 and x.dtype.kind in "iuf" and x.size > 0
 
 
@@ -40,21 +38,24 @@ def digest(x) -> str:
     """The shape and float64 values of a table (``-0.0`` as ``0.0``), as two 32-bit
     checksums of their bytes (a call a step: it must cost next to nothing; the digest
     only tells the grader whether a caller passed the table it expects, never why)."""
-    import numpy as np
-
-    a = (x if x.dtype == np.float64 else np.asarray(x, dtype=np.float64)) + 0.0
-    data = a.tobytes()
-    start = zlib.crc32(repr(a.shape).encode())
+    a = (x if x.dtype == _F64 else x.astype(_F64)) + 0.0
+    start = _SHAPE_START.get(a.shape)
+    if start is None:
+        start = zlib.crc32(repr(a.shape).encode())
+        if len(_SHAPE_START) < 64:
+            _SHAPE_START[a.shape] = start
+    data = a.tobytes()  # in C order, whatever the array's
     return f"{zlib.crc32(data, start):08x}{zlib.adler32(data):08x}"
 
 
 def _changes(before, after) -> list:
-    import numpy as np
-
-    flat_b, flat_a = before.ravel(), after.ravel()
+    flat = after.ravel()
+    where = (before.ravel() != flat).nonzero()[0]  # (methods: no wrapper of numpy's)
+    if not where.size:
+        return []
     out = []
-    for i in np.flatnonzero(flat_b != flat_a).tolist():
-        v = float(flat_a[i])
+    for i, v in zip(where.tolist(), flat[where].tolist(), strict=True):
+        v = float(v)
         out.append([i, v if _ISFINITE(v) else encode(v)])
     return out
 
@@ -72,11 +73,6 @@ def _size(changed: list | None) -> int:
 def tables_of(args: tuple):
     """The :class:`Tables` of a call's arguments, or None when it passes no table (most
     calls: a row, a number; checked without a call per argument)."""
-    global _NDARRAY
-    if _NDARRAY is None:
-        import numpy as np
-
-        _NDARRAY = np.ndarray
     for a in args:
         if type(a) is _NDARRAY and a.ndim == 2:
             return Tables(args)
