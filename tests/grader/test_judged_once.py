@@ -1,4 +1,6 @@
-"""Each mistake is judged once: a wrong update costs the update part, never the behaviour."""
+"""Each mistake is judged once: a wrong graded update costs points in its own question
+only (the learning function that calls it keeps full marks and names it); an update
+written inside the learning function costs its update part, never its behaviour."""
 
 from __future__ import annotations
 
@@ -71,9 +73,12 @@ def book(tmp_path_factory):
 def test_a_wrong_update_costs_the_update_part_only(book, student):
     update, learner = CHARGED[student]
     questions = book["students"][student]["questions"]
-    if update is not None:
-        assert questions[update]["points"] < get_question(update).points
     got = questions[learner]
+    if update is not None:  # a graded callee: its mistake counts in its question alone
+        assert questions[update]["points"] < get_question(update).points
+        assert got["points"] == get_question(learner).points, got["message"]
+        assert f"judged with your {get_question(update).name}" in got["message"]
+        return
     assert got["points"] < get_question(learner).points
     failed = [c for c in got["cases"] if not c["passed"]]
     assert failed
