@@ -204,6 +204,9 @@ def serve(request: dict, frames: _Frames) -> None:
 
     import assignments  # noqa: F401
 
+    from . import tables
+
+    tables.bind()  # numpy's names, before any student code can patch them
     seed = int(request.get("seed", 0))
     random.seed(seed)
     # the legacy global state, so that grading is deterministic even if a student uses it

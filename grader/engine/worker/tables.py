@@ -18,19 +18,29 @@ from __future__ import annotations
 
 import zlib
 
-import numpy as _np  # bound before any student code runs (it may patch numpy's names)
-
 from .encoding import _ISFINITE, encode
 
 TABLE, SAME, FROM, CHANGED = "__table__", "__same__", "from", "changed"
 
-_NDARRAY, _F64 = _np.ndarray, _np.dtype(_np.float64)
+_NDARRAY = _F64 = None
 #: the checksum of each table shape seen, the start of its digest (a few shapes a run)
 _SHAPE_START: dict[tuple, int] = {}
 
 
+def bind() -> None:
+    """Bind numpy's names here now: the worker calls it before any student code runs
+    (which may patch numpy's names); not at import, since a worker started without the
+    zygote imports this module before its ``sys.path`` can reach numpy."""
+    global _NDARRAY, _F64
+    import numpy as np
+
+    _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
+
+
 def is_table(x) -> bool:
     """A 2-D array of numbers (what a table of values or of counts is)."""
+    if _NDARRAY is None:
+        bind()
     return type(x) is _NDARRAY and x.ndim == 2 and x.dtype.kind in "iuf" and x.size > 0
 
 
@@ -38,6 +48,8 @@ def digest(x) -> str:
     """The shape and float64 values of a table (``-0.0`` as ``0.0``), as two 32-bit
     checksums of their bytes (a call a step: it must cost next to nothing; the digest
     only tells the grader whether a caller passed the table it expects, never why)."""
+    if _F64 is None:
+        bind()
     a = (x if x.dtype == _F64 else x.astype(_F64)) + 0.0
     start = _SHAPE_START.get(a.shape)
     if start is None:
@@ -73,6 +85,8 @@ def _size(changed: list | None) -> int:
 def tables_of(args: tuple):
     """The :class:`Tables` of a call's arguments, or None when it passes no table (most
     calls: a row, a number; checked without a call per argument)."""
+    if _NDARRAY is None:
+        bind()
     for a in args:
         if type(a) is _NDARRAY and a.ndim == 2:
             return Tables(args)
