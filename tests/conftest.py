@@ -10,18 +10,22 @@ os.environ.setdefault("RLGRADER_COURSE_SECRET", "5eed2024c0de0000000000000000c1a
 #: started first, so that the two pytest processes of .ci/test (`-n 2 --dist loadfile`:
 #: whole files, a module's graded class graded in one process) end together
 SLOWEST_FIRST = (
-    "tests/notebooks/test_notebooks.py",
-    "tests/grader/integrity/test_grader_process.py",
     "tests/grader/integrity/test_integrity.py",
+    "tests/notebooks/test_notebooks.py",
+    "tests/grader/integrity/test_bookkeeping.py",
+    "tests/grader/integrity/test_grader_process.py",
+    "tests/grader/test_callee_charged_once.py",
+    "tests/grader/test_cli_pipeline.py",
     "tests/grader/test_grading_classes.py",
     "tests/grader/integrity/test_jail.py",
-    "tests/grader/integrity/test_grader_outputs.py",
-    "tests/grader/test_signals.py",
-    "tests/notebooks/test_correct_but_different_kernel.py",
-    "tests/grader/integrity/test_hidden_apart.py",
-    "tests/grader/integrity/test_jail_fs.py",
-    "tests/grader/integrity/test_bookkeeping.py",
+    "tests/assignments/test_experiments.py",
+    "tests/grader/integrity/test_channels.py",
+    "tests/grader/test_gradescope_contract.py",
+    "tests/grader/test_feedback_browser.py",
+    "tests/assignments/test_planted_mistakes.py",
+    "tests/grader/test_release.py",
     "tests/grader/integrity/test_seed_gates.py",
+    "tests/grader/integrity/test_grader_outputs.py",
 )
 
 
