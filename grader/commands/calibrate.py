@@ -7,7 +7,10 @@ a differently written correct solution would use other random numbers.  Printed
 per case: the number of variants the reference failed and the resulting rate
 with a 95% upper bound (3/n when there is no failure, the "rule of three").  For
 ``td0_online`` the largest ``|V - v_pi|`` seen, relative to the tolerance, is
-printed too: it is what the tolerance was set from.
+printed too: it is what the tolerance was set from.  A reproducibility gate is not
+measured here: it is judged from the extra runs with moved seeds that the grader's
+workers make (:mod:`grader.engine.shares`), and the reference passes it in every
+graded class of the tests.
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ def judge_variant(
     expected = spec.expected(0 if qid in FIXED_EXPECTATION else variant)
     out = []
     for case, exp in zip(cases, expected, strict=True):
+        if case.gate:  # judged from the grader's runs with moved seeds, which are not made here
+            continue
         outcome = run_reference(ref, case.plan)
         v = case.judge(outcome, exp)
         parts = {p.label: p.score for p in v.parts}
