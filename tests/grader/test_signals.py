@@ -109,6 +109,11 @@ def test_a_signal_stops_the_run_cleanly(slow_class, tmp_path, jobs, signum, mome
     done = len(outdir.saved_grades(out))
     assert err.strip().splitlines()[-1] == MSG_STOPPED.format(done=done, total=STUDENTS)
     assert done < STUDENTS
+    # a killed worker's last exit may take a moment to be seen (reaped by its parent's
+    # parent under load); one that lives on is still caught
+    gone_by = time.monotonic() + 10
+    while time.monotonic() < gone_by and [p for p in seen if _pid_alive(p)]:
+        time.sleep(0.1)
     assert not [p for p in seen if _pid_alive(p)], "a process of the run outlived it"
     assert not [u for u in uids if processes.pids_of_uid(u)]
     assert not _run_folders(seen | {proc.pid})
