@@ -174,7 +174,7 @@ def grade_notebook(
         for q in to_run:
             spec = get_spec(q.id)
             cases = spec.cases()
-            plan = {"qid": q.id, "kind": q.kind, "name": q.name, "cases": [c.plan for c in cases]}
+            plan = _question_plan(q, cases, watched=False)  # watched only if run again
             p_plan, h_plan, where[q.id] = shares.split(plan, cases, offset)
             public.append(p_plan)
             if h_plan is not None:
@@ -199,6 +199,29 @@ def grade_notebook(
             )
             with profile.stage("judging", q.id), callees.not_graded_here(foreign):
                 grades[q.id] = judge_within_budget(q, run)
+        again = [q for q in to_run if _run_again_watched(q, grades[q.id])]
+        if again:  # the callers that lost points, with their graded callees watched
+            public, hidden, where2 = [], [], {}
+            for q in again:
+                cases = get_spec(q.id).cases()
+                plan = _question_plan(q, cases, watched=True)
+                p_plan, h_plan, where2[q.id] = shares.split(plan, cases, offset)
+                public.append(p_plan)
+                if h_plan is not None:
+                    hidden.append(h_plan)
+            p2, h2 = sandbox.run_apart(statements, public, hidden, limits)
+            for q in again:
+                run = shares.merge(
+                    q.id,
+                    where2[q.id],
+                    p2.questions.get(q.id),
+                    h2.questions.get(q.id),
+                    limits[q.id],
+                    e_run.questions.get(q.id),  # the echo's values: compared as before
+                )
+                with profile.stage("judging", q.id), callees.not_graded_here(foreign):
+                    grades[q.id] = judge_within_budget(q, run)
+        for q in to_run:
             callees.name_callees(q.id, grades[q.id])
             _explain_not_graded(ext, q, grades[q.id], foreign)
             _explain_failed_statement(ext, q, grades[q.id], failed)
@@ -222,6 +245,30 @@ def _explain_not_graded(ext: Extraction, q: Question, g: QuestionGrade, foreign:
                 callee=other.name, notebook=NOTEBOOKS[other.topic]
             )
             return
+
+
+def _question_plan(q: Question, cases: list, watched: bool) -> dict:
+    """What the workers get for ``q``: its cases' plans, each asking the worker to record
+    the graded callees it calls (:data:`callees.WATCH`) only when ``watched``."""
+    plans = [c.plan if watched else _unwatched(c.plan) for c in cases]
+    return {"qid": q.id, "kind": q.kind, "name": q.name, "cases": plans}
+
+
+def _unwatched(plan: dict) -> dict:
+    return {k: v for k, v in plan.items() if k != callees.WATCH} if callees.WATCH in plan else plan
+
+
+def _run_again_watched(q: Question, g: QuestionGrade) -> bool:
+    """Whether ``q`` runs again with its graded callees watched: it calls one (its cases
+    carry a watch), and it lost points in a way a wrong callee can cause.  Recording
+    every callee call costs more than the run itself (a Q-learning run calls its update
+    and epsilon_greedy every step), and a caller that earned its points never needs the
+    record, so the first run records nothing; the record only ever credits a failing
+    case (:mod:`.judge.specs.callees`), and a caller right for what its callee answered
+    is judged on the watched run exactly as it would have been in one watched run."""
+    if g.status not in ("partial", "failed", "error") or g.points >= g.max_points:
+        return False
+    return any(callees.WATCH in c.plan for c in get_spec(q.id).cases())
 
 
 def judge_within_budget(q: Question, run, seconds: float | None = None) -> QuestionGrade:
