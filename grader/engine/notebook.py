@@ -169,18 +169,12 @@ def grade_notebook(
             for st in ext.statements
             if not (replaced & set(st["names"]) and _is_stub_statement(ext, st))
         ]
-        public, hidden, echo, where = [], [], [], {}
         offset = seeds.offset_for(json.dumps(statements, sort_keys=True, default=str))
+        public, hidden, where, plans = _shares(to_run, offset, watched=False)
+        echo = []
         for q in to_run:
-            spec = get_spec(q.id)
-            cases = spec.cases()
-            plan = _question_plan(q, cases, watched=False)  # watched only if run again
-            p_plan, h_plan, where[q.id] = shares.split(plan, cases, offset)
-            public.append(p_plan)
-            if h_plan is not None:
-                hidden.append(h_plan)
-            pool = _seed_dependent(spec) if where[q.id].gates else []
-            e_plan = shares.echo(plan, where[q.id], offset, pool)
+            pool = _seed_dependent(get_spec(q.id)) if where[q.id].gates else []
+            e_plan = shares.echo(plans[q.id], where[q.id], offset, pool)
             if e_plan is not None:
                 echo.append(e_plan)
         limits = {q.id: time_limit(q) for q in to_run}
@@ -189,38 +183,13 @@ def grade_notebook(
         notes += _notes_of_run(p_run.notes)  # the hidden worker's notes are never shown
         failed = _failed_statements(ext, p_run.notes)
         for q in to_run:
-            run = shares.merge(
-                q.id,
-                where[q.id],
-                p_run.questions.get(q.id),
-                h_run.questions.get(q.id),
-                limits[q.id],
-                e_run.questions.get(q.id),
-            )
-            with profile.stage("judging", q.id), callees.not_graded_here(foreign):
-                grades[q.id] = judge_within_budget(q, run)
+            grades[q.id] = _judged(q, where[q.id], p_run, h_run, e_run, limits[q.id], foreign)
         again = [q for q in to_run if _run_again_watched(q, grades[q.id])]
         if again:  # the callers that lost points, with their graded callees watched
-            public, hidden, where2 = [], [], {}
-            for q in again:
-                cases = get_spec(q.id).cases()
-                plan = _question_plan(q, cases, watched=True)
-                p_plan, h_plan, where2[q.id] = shares.split(plan, cases, offset)
-                public.append(p_plan)
-                if h_plan is not None:
-                    hidden.append(h_plan)
+            public, hidden, where2, _ = _shares(again, offset, watched=True)
             p2, h2 = sandbox.run_apart(statements, public, hidden, limits)
-            for q in again:
-                run = shares.merge(
-                    q.id,
-                    where2[q.id],
-                    p2.questions.get(q.id),
-                    h2.questions.get(q.id),
-                    limits[q.id],
-                    e_run.questions.get(q.id),  # the echo's values: compared as before
-                )
-                with profile.stage("judging", q.id), callees.not_graded_here(foreign):
-                    grades[q.id] = judge_within_budget(q, run)
+            for q in again:  # (the echo's values of the first run: compared as before)
+                grades[q.id] = _judged(q, where2[q.id], p2, h2, e_run, limits[q.id], foreign)
         for q in to_run:
             callees.name_callees(q.id, grades[q.id])
             _explain_not_graded(ext, q, grades[q.id], foreign)
@@ -245,6 +214,35 @@ def _explain_not_graded(ext: Extraction, q: Question, g: QuestionGrade, foreign:
                 callee=other.name, notebook=NOTEBOOKS[other.topic]
             )
             return
+
+
+def _shares(questions: list[Question], offset: int, watched: bool) -> tuple:
+    """``(public, hidden, where, plans)``: the plans of ``questions`` for the public and
+    the hidden worker, where each case went (:func:`shares.split`), and each question's
+    whole plan (question id -> plan), its callees watched only when ``watched``."""
+    public, hidden, where, plans = [], [], {}, {}
+    for q in questions:
+        cases = get_spec(q.id).cases()
+        plans[q.id] = _question_plan(q, cases, watched)
+        p_plan, h_plan, where[q.id] = shares.split(plans[q.id], cases, offset)
+        public.append(p_plan)
+        if h_plan is not None:
+            hidden.append(h_plan)
+    return public, hidden, where, plans
+
+
+def _judged(q: Question, where, p_run, h_run, e_run, limit: float, foreign: set) -> QuestionGrade:
+    """``q`` judged on what its public, hidden and echo workers sent back."""
+    run = shares.merge(
+        q.id,
+        where,
+        p_run.questions.get(q.id),
+        h_run.questions.get(q.id),
+        limit,
+        e_run.questions.get(q.id),
+    )
+    with profile.stage("judging", q.id), callees.not_graded_here(foreign):
+        return judge_within_budget(q, run)
 
 
 def _question_plan(q: Question, cases: list, watched: bool) -> dict:
