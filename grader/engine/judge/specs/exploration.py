@@ -258,13 +258,10 @@ def _learning_judge(
         if not outcome.ok:  # stopped at the cap having taken what explore_action chose?
             stop = callee_runs.explore_stopped(_QLE, outcome, env, alpha, gamma, k)
             return stop or check.raised(outcome.error or {})
-        trace = traces.get_trace(outcome.extra)
-        if isinstance(trace, check.Verdict):
-            return trace
-        P, R, term, start = traces.model(env)
-        consistent = traces.check_consistent(trace, P, R, term)
-        if not consistent.passed:
-            return consistent
+        run = traces.consistent_run(outcome, env)
+        if isinstance(run, check.Verdict):
+            return run
+        trace, P, R, term = run
         shape = P.shape[:2]
         rule = "exploration-function Q-learning"
 

@@ -43,13 +43,10 @@ def learning_judge(
                 found = callee_tables.stopped_credit(caller, outcome, env, alpha, gamma, eps, seed)
                 credit = credit or (callees.credited(found) if found is not None else None)
             return credit or check.raised(outcome.error or {})
-        trace = traces.get_trace(outcome.extra)
-        if isinstance(trace, check.Verdict):
-            return trace
-        P, R, term, start = traces.model(env)
-        consistent = traces.check_consistent(trace, P, R, term)
-        if not consistent.passed:
-            return consistent
+        run = traces.consistent_run(outcome, env)
+        if isinstance(run, check.Verdict):
+            return run
+        trace, P, R, term = run
         shape = P.shape[:2]
         # the reference rule first, then the common mistakes, so that the behaviour is
         # judged against the tables the student's own run built (each mistake once)

@@ -134,15 +134,12 @@ def _online_judge(env: EnvArg, policy: np.ndarray, n: int, alpha: float, gamma: 
     def judge(outcome: Outcome, expected) -> check.Verdict:
         if not outcome.ok:
             return check.raised(outcome.error or {})
-        trace = traces.get_trace(outcome.extra)
-        if isinstance(trace, check.Verdict):
-            return trace
-        P, R, term, start = traces.model(env)
+        run = traces.consistent_run(outcome, env)
+        if isinstance(run, check.Verdict):
+            return run
+        trace, P, R, term = run
         S = P.shape[0]
         parts = []
-        consistent = traces.check_consistent(trace, P, R, term)
-        if not consistent.passed:
-            return consistent
         replayed = traces.replay_td0(trace, S, alpha, gamma)
         v = traces.table_verdict(outcome.value, replayed, "V", "TD(0)", len(trace.steps))
         v.label = "update rule"

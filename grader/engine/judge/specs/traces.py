@@ -167,6 +167,20 @@ def _claimed_seeds(trace: Trace, seed: int) -> tuple[str, str] | None:
     return None
 
 
+def consistent_run(outcome: Any, env: Any) -> tuple | check.Verdict:
+    """A finished case's recorded run and its environment's model, ``(trace, P, R,
+    term)``, when the recording reads and every step is one the environment can make;
+    else the verdict saying why not (:func:`get_trace`, :func:`check_consistent`)."""
+    trace = get_trace(outcome.extra)
+    if isinstance(trace, check.Verdict):
+        return trace
+    P, R, term, _start = model(env)
+    consistent = check_consistent(trace, P, R, term)
+    if not consistent.passed:
+        return consistent
+    return trace, P, R, term
+
+
 def check_consistent(
     trace: Trace, P: np.ndarray, R: np.ndarray, terminal: np.ndarray
 ) -> check.Verdict:
