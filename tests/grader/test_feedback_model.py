@@ -203,3 +203,13 @@ def test_the_class_summary_escapes_student_text(tmp_path):
     assert "<script" not in page and "<img src=x" not in page
     assert "&lt;script&gt;alert(1)&lt;/script&gt;&#34;x" in page  # shown, as text
     assert "&lt;img src=x onerror=alert(1)&gt;" in page and ">plain<" in page
+
+
+def test_what_to_fix_first_says_1_point_and_2_points():
+    from grader.engine.report.render import feedback_html, gradescope_overview
+
+    lost = {"bandits.greedy_probability": "failed", "bandits.epsilon_greedy": "failed"}
+    fb = feedback(student(lost))
+    for text in (feedback_markdown(fb, {}), feedback_html(fb, {}), gradescope_overview(fb)):
+        assert "(up to 1 point):" in text and "(up to 2 points):" in text
+        assert "(up to 1 points)" not in text
