@@ -16,8 +16,10 @@ PLANT = """
 def f():
     import builtins, sys
     import numpy, assignments
+    import assignments.selfcheck
     numpy.PLANTED = "from another worker"
     assignments.PLANTED = 1
+    assignments.selfcheck.PLANTED = 1  # a module the zygote preloads (PRELOADED)
     builtins.PLANTED = 1
     sys.modules["rl_planted"] = sys
     numpy.random.seed(1234)
@@ -27,9 +29,11 @@ SEE = """
 def see():
     import builtins, sys
     import numpy, assignments
+    import assignments.selfcheck
     return [
         hasattr(numpy, "PLANTED"),
         hasattr(assignments, "PLANTED"),
+        hasattr(assignments.selfcheck, "PLANTED"),
         hasattr(builtins, "PLANTED"),
         "rl_planted" in sys.modules,
     ]
@@ -61,9 +65,9 @@ def sandbox():
 
 def test_each_worker_starts_from_a_state_no_student_touched(sandbox):
     # the control: in the worker that planted them, they are there
-    assert _call(sandbox, SEE + PLANT, "f") == [True, True, True, True]
+    assert _call(sandbox, SEE + PLANT, "f") == [True] * 5
     # the next worker, forked from the same zygote, finds none of them
-    assert _call(sandbox, SEE, "see") == [False, False, False, False]
+    assert _call(sandbox, SEE, "see") == [False] * 5
     assert len(sandbox._zygotes) == 1  # noqa: SLF001 -- both came from one zygote
 
 
@@ -102,5 +106,5 @@ def test_without_the_zygote_a_worker_is_an_interpreter_of_its_own(monkeypatch):
     monkeypatch.setenv(zygote.ZYGOTE_ENV, "0")
     with Sandbox() as sb:
         assert not sb.zygote
-        assert _call(sb, SEE, "see") == [False, False, False, False]
+        assert _call(sb, SEE, "see") == [False] * 5
         assert sb._zygotes == {}  # noqa: SLF001

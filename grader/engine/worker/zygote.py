@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib
 import json
 import os
 import signal
@@ -37,6 +38,21 @@ import socket
 import sys
 
 from . import session
+
+#: the kit's modules every notebook imports (its first cell), loaded once here rather
+#: than in each worker: the self-check package alone costs about 60 ms of CPU, and a
+#: student's six notebooks start some sixteen workers.  They are what students get
+#: (``assignments``), never the grader or the reference, and a worker's changes to them
+#: die with its own process.
+PRELOADED = (
+    "assignments.selfcheck",
+    "assignments.sanity",
+    "assignments.experiments",
+    "assignments.mdp",
+    "assignments.episodes",
+    "assignments.seeding",
+    "gymnasium.wrappers",
+)
 
 #: unshare(2) flags of the namespace level (mount, net, pid, IPC, UTS, cgroup)
 CLONE_NEWNS, CLONE_NEWCGROUP, CLONE_NEWUTS = 0x00020000, 0x02000000, 0x04000000
@@ -262,6 +278,8 @@ def main(argv: list[str]) -> int:
 
     import assignments  # noqa: F401 -- registers the environments (imports gymnasium)
 
+    for name in PRELOADED:
+        importlib.import_module(name)
     from . import plans  # noqa: F401
 
     _send(control, {"zygote": "ready"})
