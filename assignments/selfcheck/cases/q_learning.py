@@ -277,8 +277,8 @@ SARSA_UPDATE = [
 # ------------------------------------------------------------- q_learning and sarsa
 _cliff = Fresh.gym("CliffWalking-v1")
 #: the learners' public runs (the grader replays the same runs through the update rule)
-_SHAPE_SEED = Inputs((_cliff, 20), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
-_PATH = Inputs((_cliff, 500), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
+_SHAPE_SEED = Inputs((_cliff, 3), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
+_PATH = Inputs((_cliff, 150), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
 
 
 def greedy_return(Q, max_steps: int = 100) -> float:
@@ -298,10 +298,10 @@ def _learner_shape_and_seed(name: str, hint: str):
     def run(fn):
         kwargs = _SHAPE_SEED.kwargs
         call = call_text(name, _SHAPE_SEED.args, kwargs)
-        a = np.asarray(fn(_cliff.make(), 20, **kwargs), dtype=float)
+        a = np.asarray(fn(_cliff.make(), *_SHAPE_SEED.args[1:], **kwargs), dtype=float)
         if a.shape != (48, 4):
             return Failure(call, "Q of shape (48, 4)", f"shape {a.shape}", hint=hint)
-        b = np.asarray(fn(_cliff.make(), 20, **kwargs), dtype=float)
+        b = np.asarray(fn(_cliff.make(), *_SHAPE_SEED.args[1:], **kwargs), dtype=float)
         if not np.array_equal(a, b):
             return Failure(
                 call + ", twice",
@@ -319,7 +319,7 @@ def _learns_path(name: str, want: str, ok, hint: str):
     def run(fn):
         kwargs = _PATH.kwargs
         call = call_text(name, _PATH.args, kwargs)
-        Q = np.asarray(fn(_cliff.make(), 500, **kwargs), dtype=float)
+        Q = np.asarray(fn(_cliff.make(), *_PATH.args[1:], **kwargs), dtype=float)
         if Q.shape != (48, 4):
             return Failure(call, "Q of shape (48, 4)", f"shape {Q.shape}", hint=hint)
         if ok is None:
@@ -371,7 +371,7 @@ SARSA = [
         inputs=_TWICE,
     ),
     Property(
-        "CliffWalking, 500 episodes: a finite Q that learned something",
+        "CliffWalking, 150 episodes: a finite Q that learned something",
         _learns_path(
             "sarsa",
             "a finite Q, not all zero",

@@ -4,7 +4,13 @@
 * ``epsilon_greedy``: statistical.  Each case draws ``N_DRAWS`` actions from one
   generator and tests every action's frequency against its exact probability
   (``epsilon / k`` plus ``(1 - epsilon) / |argmax|`` for the greedy ones) with a
-  binomial z-test at 5 sigma; a probability of 0 or 1 is tested exactly.  One
+  binomial z-test at 5 sigma; a probability of 0 or 1 is tested exactly (its case
+  draws ``EXACT_DRAWS``: one wrong action fails it).  ``N_DRAWS`` is sized for the
+  subtlest planted mistake, exploring among the other actions only: at 1500
+  draws its expected count is 8.9 standard deviations off in the fixed case with
+  epsilon = 0.2 (9.7 at epsilon = 0.3), far past the 5 sigma of the test
+  (3000 draws gave 12.6; ties to the lowest index and a swapped epsilon are off
+  by 31 and 26 or more).  One
   case checks that the same seed gives the same draws (no hidden global state).
   Any correct use of the generator passes.
 * ``update_sample_average``: replayed over a sequence of pulls, every ``(Q, N)``
@@ -42,7 +48,8 @@ from grader.engine.judge.specs.base import value_judge as vj
 from grader.engine.judge.specs.public import selfcheck_public
 
 EXACT = {"rtol": 1e-9, "atol": 1e-12}
-N_DRAWS = 3000
+N_DRAWS = 1500
+EXACT_DRAWS = 200
 BLOCKS = 10
 REPLICATES = 60
 Z_BAND = 6.5
@@ -135,31 +142,30 @@ def _public_epsilon_greedy(entry, plan: dict):
 def _epsilon_greedy(variant: int) -> list[Case]:
     qid = "bandits.epsilon_greedy"
     setups = [
-        (np.array([0.2, 1.5, -0.3, 0.7]), 0.0, False),
-        (np.array([1.0, 3.0, 3.0, 0.0, 3.0]), 0.0, False),
-        (np.array([1.0, 2.0, 0.0]), 0.3, False),
+        (np.array([0.2, 1.5, -0.3, 0.7]), 0.0, EXACT_DRAWS),
+        (np.array([1.0, 3.0, 3.0, 0.0, 3.0]), 0.0, N_DRAWS),
+        (np.array([1.0, 2.0, 0.0]), 0.3, N_DRAWS),
     ]
     rng = hidden_rng(qid, variant)
     setups += [
-        (np.array([0.5, 0.1, 0.9, 0.3]), 1.0, False),
-        (np.array([2.0, 2.0, 1.0, 0.0]), 0.2, False),
+        (np.array([0.5, 0.1, 0.9, 0.3]), 1.0, N_DRAWS),
+        (np.array([2.0, 2.0, 1.0, 0.0]), 0.2, N_DRAWS),
     ]
     for _ in range(2):
         k = int(rng.integers(3, 8))
         Q = np.round(rng.normal(size=k), 2)
         if rng.random() < 0.5:
             Q[rng.choice(k, 2, replace=False)] = Q.max()
-        setups.append((Q, float(np.round(rng.uniform(0.1, 0.6), 2)), False))
+        setups.append((Q, float(np.round(rng.uniform(0.1, 0.6), 2)), N_DRAWS))
     cases = selfcheck_public(qid, _public_epsilon_greedy)
-    for i, (Q, eps, public) in enumerate(setups):
+    for i, (Q, eps, draws) in enumerate(setups):
         seed = hidden_seed(qid, variant, i)
-        label = f"Q = {check.fmt(Q)}, epsilon = {eps}, {N_DRAWS} draws from one rng"
+        label = f"Q = {check.fmt(Q)}, epsilon = {eps}, {draws} draws from one rng"
         cases.append(
             Case(
                 label,
-                repeat(N_DRAWS, Q, eps, RngArg(seed)),
+                repeat(draws, Q, eps, RngArg(seed)),
                 _freq_judge(Q, eps),
-                public=public,
                 expect=lambda ref: None,
                 hidden_label=f"{Q.size} actions, epsilon = {eps}",
             )

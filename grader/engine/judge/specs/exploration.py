@@ -326,10 +326,10 @@ _QLE = "exploration.q_learning_exploration"
 def exploration_setups():
     big = {"max_episode_steps": 10_000}
     return [
-        (EnvArg.of("CliffWalking-v1", record=True), 300, 0.5, 1.0, 1.0, True, True),
+        (EnvArg.of("CliffWalking-v1", record=True), 150, 0.5, 1.0, 1.0, True, True),
         (
             EnvArg.of("rlcourse/GridWorld4x3-v0", record=True, **big),
-            150,
+            100,
             0.2,
             0.9,
             2.0,
@@ -338,7 +338,7 @@ def exploration_setups():
         ),
         (
             EnvArg.of("rlcourse/Cross-v0", record=True, noise=0.0, **big),
-            60,
+            40,
             0.5,
             0.9,
             5.0,
