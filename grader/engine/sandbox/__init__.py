@@ -363,7 +363,6 @@ class Sandbox:
             os.close(read_fd)
         if level != NAMESPACE:
             shutil.rmtree(cwd, ignore_errors=True)
-        zygote.tidy(proc)
 
     def _kill(self, proc: subprocess.Popen, level: str) -> None:
         """Kill a live worker's whole tree and sweep what it left (idempotent)."""

@@ -115,21 +115,25 @@ ROOT_INODES = 1024
 OLD_ROOT = "/.rlgrader-old-root"
 
 
-def namespace_script(
-    root: str, lib: Path, hidden: list[str], cwd: str, uid: int, tmpfs_bytes: int, argv: list[str]
-) -> str:
-    """The shell script run as pid 1 of a fresh mount, net and pid namespace: build
-    the root under ``root``, cover ``hidden``, mount the working directory ``cwd``
-    (a tmpfs of ``tmpfs_bytes`` owned by ``uid``), a private ``/tmp`` and
-    ``/dev/shm`` (every writable tmpfs bounded in bytes and in inodes,
-    :data:`TMPFS_INODES`), then ``pivot_root`` into it, detach the old root
-    (``umount -l``) and remove its mount point, so that no path leads out of the new
-    root, and drop to ``uid`` to exec ``argv``.
+def namespace_steps(
+    root: str, lib: Path, hidden: list[str], cwd: str, uid: int, tmpfs_bytes: int
+) -> list[list]:
+    """The jail's root as a list of steps, plain data, run as pid 1 of a fresh mount,
+    net and pid namespace: build the root under ``root``, cover ``hidden``, mount the
+    working directory ``cwd`` (a tmpfs of ``tmpfs_bytes`` owned by ``uid``), a private
+    ``/tmp`` and ``/dev/shm`` (every writable tmpfs bounded in bytes and in inodes,
+    :data:`TMPFS_INODES`), then ``pivot_root`` into it, detach the old root and
+    remove its mount point, so that no path leads out of the new root.
 
-    Few programs, since each costs a fork and an exec: one ``mkdir`` and one
-    ``touch`` for every folder and node, ``mount --rbind -o ro`` (the bind and the
-    read-only remount in one)."""
-    q = shlex.quote
+    Each step is ``[what, *arguments]``, every path after the ``chdir`` into
+    ``root`` relative to it: ``tmpfs target flags data``, ``mkdir paths``, ``touch
+    paths``, ``symlink target path``, ``bind_ro source target`` (a recursive bind,
+    then the read-only remount of its top, as ``mount --rbind -o ro``), ``bind source
+    target``, ``proc target flags``, ``chdir path``, ``pivot_root new old``,
+    ``detach path`` (``umount -l``) and ``rmdir path``.  The zygote's worker runs them
+    as system calls (``worker/zygote.py``: a few ms); a worker started on its own, as
+    the shell script :func:`namespace_script` renders them (one ``mount`` program
+    each: about 40 ms of CPU)."""
     binds = bind_paths(lib)
     dirs = [p for p in binds if not os.path.islink(p)]
     covers = [
@@ -139,39 +143,70 @@ def namespace_script(
     ]
     devices = ("null", "zero", "urandom", "random")
     folders = [*dirs, "/proc", "/dev/shm", cwd, OLD_ROOT]
-    writable = f"nr_inodes={TMPFS_INODES},nosuid,nodev"
-    lines = [
-        "set -e",
-        f"R={q(root)}",
-        f'mount -t tmpfs -o size=16m,nr_inodes={ROOT_INODES},mode=0755 tmpfs "$R"',
-        'cd "$R"',  # every path below is relative to the new root
+    writable = ["nosuid", "nodev"]
+    inodes, owner = f"nr_inodes={TMPFS_INODES}", f"uid={uid},gid={uid}"
+    steps: list[list] = [
+        ["tmpfs", root, [], f"size=16m,nr_inodes={ROOT_INODES},mode=0755"],
+        ["chdir", root],
         # /tmp first: the run directory's lib, bound below, may sit inside it
-        f"mkdir ./tmp && mount -t tmpfs -o size={TMP_BYTES},{writable},mode=1777 tmpfs ./tmp",
-        "mkdir -p " + " ".join(q("." + p) for p in folders),
-        "touch " + " ".join(f"./dev/{n}" for n in devices),
+        ["mkdir", ["./tmp"]],
+        ["tmpfs", "./tmp", writable, f"size={TMP_BYTES},{inodes},mode=1777"],
+        ["mkdir", ["." + p for p in folders]],
+        ["touch", [f"./dev/{n}" for n in devices]],
     ]
     for p in binds:
         if os.path.islink(p):
-            lines.append(f"ln -s {q(os.readlink(p))} {q('.' + p)}")
+            steps.append(["symlink", os.readlink(p), "." + p])
         else:
-            lines.append(f"mount --rbind -o ro {q(p)} {q('.' + p)}")
+            steps.append(["bind_ro", p, "." + p])
     for h in covers:
-        lines.append(f"mount -t tmpfs -o size=4k,nr_inodes=16,mode=000 tmpfs {q('.' + h)}")
-    lines += [
-        "mount -t proc -o nosuid,nodev,noexec proc ./proc",
-        *(f"mount --bind /dev/{n} ./dev/{n}" for n in devices),
+        steps.append(["tmpfs", "." + h, [], "size=4k,nr_inodes=16,mode=000"])
+    steps += [
+        ["proc", "./proc", ["nosuid", "nodev", "noexec"]],
+        *(["bind", f"/dev/{n}", f"./dev/{n}"] for n in devices),
         # POSIX shared memory and semaphores (multiprocessing, joblib): private, bounded
-        f"mount -t tmpfs -o size={SHM_BYTES},{writable},mode=1777 tmpfs ./dev/shm",
-        f"mount -t tmpfs -o size={tmpfs_bytes},{writable},mode=0700,uid={uid},gid={uid} "
-        f"tmpfs {q('.' + cwd)}",
+        ["tmpfs", "./dev/shm", writable, f"size={SHM_BYTES},{inodes},mode=1777"],
+        ["tmpfs", "." + cwd, writable, f"size={tmpfs_bytes},{inodes},mode=0700,{owner}"],
         # the old root goes: not outside a chroot, but unmounted and its mount point removed
-        f"pivot_root . {q('.' + OLD_ROOT)}",
-        "cd /",
-        f"umount -l {q(OLD_ROOT)}",
-        f"rmdir {q(OLD_ROOT)}",
+        ["pivot_root", ".", "." + OLD_ROOT],
+        ["chdir", "/"],
+        ["detach", OLD_ROOT],
+        ["rmdir", OLD_ROOT],
     ]
+    return steps
+
+
+def _shell_line(step: list) -> str:
+    """One of :func:`namespace_steps` as a shell command."""
+    q = shlex.quote
+    what, *a = step
+    if what == "tmpfs":
+        return f"mount -t tmpfs -o {','.join([a[2], *a[1]])} tmpfs {q(a[0])}"
+    if what == "proc":
+        return f"mount -t proc -o {','.join(a[1])} proc {q(a[0])}"
+    if what in ("mkdir", "touch"):
+        return ("mkdir -p " if what == "mkdir" else "touch ") + " ".join(q(p) for p in a[0])
+    lines = {
+        "chdir": "cd {0}",
+        "symlink": "ln -s {0} {1}",
+        "bind_ro": "mount --rbind -o ro {0} {1}",
+        "bind": "mount --bind {0} {1}",
+        "pivot_root": "pivot_root {0} {1}",
+        "detach": "umount -l {0}",
+        "rmdir": "rmdir {0}",
+    }
+    return lines[what].format(*(q(x) for x in a))
+
+
+def namespace_script(
+    root: str, lib: Path, hidden: list[str], cwd: str, uid: int, tmpfs_bytes: int, argv: list[str]
+) -> str:
+    """:func:`namespace_steps` as a shell script (``set -e``: the first step that fails
+    stops it), then, with ``argv``, the drop to ``uid`` and the exec of ``argv``."""
+    steps = namespace_steps(root, lib, hidden, cwd, uid, tmpfs_bytes)
+    lines = ["set -e", *(_shell_line(st) for st in steps)]
     if argv:  # without: the root only (a zygote's worker drops to uid itself: zygote.py)
-        lines.append(f"exec {setpriv(uid)} " + " ".join(q(a) for a in argv))
+        lines.append(f"exec {setpriv(uid)} " + " ".join(shlex.quote(a) for a in argv))
     return "\n".join(lines)
 
 

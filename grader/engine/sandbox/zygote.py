@@ -4,10 +4,11 @@ Guards the cost of a worker's start without giving up its isolation.  The zygote
 (:mod:`grader.engine.worker.zygote`, run as ``rlworker.zygote``) imports numpy,
 gymnasium and ``assignments`` once and never runs student code; for each worker the
 sandbox sends it a header (the level, the uid, the environment, the cgroup to join,
-the jail script) and the worker's four pipe ends, and the forked child enters its
-jail itself and runs the session.  What a worker receives (statements, plans) goes
-to it alone, on its own stdin, never through the zygote, so each worker starts from
-the zygote's state, which no student's code has touched.
+the jail's steps: :func:`.jail.namespace_steps`) and the worker's four pipe ends,
+and the forked child enters its jail itself and runs the session.  What a worker
+receives (statements, plans) goes to it alone, on its own stdin, never through the
+zygote, so each worker starts from the zygote's state, which no student's code has
+touched.
 
 :class:`ZygoteProc` is as much of :class:`subprocess.Popen` as the sandbox uses
 (``pid``, ``returncode``, ``wait``, ``poll``, the pipes): the zygote reaps its
@@ -52,7 +53,6 @@ class ZygoteProc:
         self.pid, self.stdin, self.stdout, self.stderr = pid, stdin, stdout, stderr
         self.returncode: int | None = None
         self.args = ["rlworker"]
-        self.script: str | None = None  #: its jail script, removed when it stops
         self._ended = threading.Event()
 
     def poll(self) -> int | None:
@@ -200,8 +200,9 @@ class Zygote:
 
 def fork_worker(sandbox, level, uid, env, group, write_fd, cwd, name) -> ZygoteProc:
     """A worker of ``sandbox`` forked from the zygote of its interpreter (started on
-    first use); at ``namespace`` its jail script (:func:`jail.namespace_script`, up to
-    the old root's unmount) goes in a root-only file of the run folder."""
+    first use); at ``namespace`` the header carries its jail's steps
+    (:func:`jail.namespace_steps`, up to the old root's unmount), which the forked
+    child runs as system calls."""
     from grader.engine.sandbox import jail
     from grader.engine.sandbox.interpreter import worker_python
 
@@ -226,30 +227,15 @@ def fork_worker(sandbox, level, uid, env, group, write_fd, cwd, name) -> ZygoteP
             "keep": str(sandbox.run_dir),
         }
     if level == jail.NAMESPACE:
-        script = sandbox.run_dir / f"jail-{name}.sh"
-        text = jail.namespace_script(
+        header["jail"] = jail.namespace_steps(
             str(sandbox.run_dir / "root"),
             sandbox.lib,
             sandbox.hidden,
             cwd,
             uid,
             sandbox.limits.tmpfs_bytes,
-            [],
         )
-        fd = os.open(script, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        header["script"] = str(script)
-    proc = z.spawn(header, write_fd)
-    proc.script = header.get("script")  # type: ignore[attr-defined]
-    return proc
-
-
-def tidy(proc) -> None:
-    """Remove a stopped worker's jail script (a worker started otherwise has none)."""
-    if getattr(proc, "script", None):
-        with contextlib.suppress(OSError):
-            os.unlink(proc.script)
+    return z.spawn(header, write_fd)
 
 
 def close_all(sandbox) -> None:

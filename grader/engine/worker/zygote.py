@@ -9,14 +9,15 @@ no student's code has touched.
 
 The zygote runs as root outside any jail, with the same clean environment and
 ``sys.path`` as a worker.  Per worker the grader sends one header (JSON: the level,
-the uid, the working directory, the cgroup files to join, the file holding the jail
-script) and four file descriptors (stdin, stdout, stderr, results) on its control
-socket, and the zygote forks a child that enters the jail itself, as the command line
-did (:mod:`grader.engine.sandbox.jail`):
+the uid, the working directory, the cgroup files to join, the steps of its jail) and
+four file descriptors (stdin, stdout, stderr, results) on its control socket, and the
+zygote forks a child that enters the jail itself, as the command line did
+(:mod:`grader.engine.sandbox.jail`):
 
 * ``namespace``: new mount, net, pid, IPC, UTS and cgroup namespaces, then a fork
   (pid 1 of the new pid namespace is the worker, as with ``unshare --fork``) that
-  runs the jail script (its root built, ``pivot_root``, the old root unmounted) and
+  builds the jail (:func:`build_root`: its root, ``pivot_root``, the old root
+  unmounted, as system calls where the script ran a ``mount`` program each) and
   drops to the uid (:func:`drop_privileges`: what ``setpriv`` did);
 * ``uid``: a mount namespace of its own with a private ``hidepid`` ``/proc`` where
   the header asks for one, then the same drop;
@@ -59,7 +60,8 @@ CLONE_NEWNS, CLONE_NEWCGROUP, CLONE_NEWUTS = 0x00020000, 0x02000000, 0x04000000
 CLONE_NEWIPC, CLONE_NEWPID, CLONE_NEWNET = 0x08000000, 0x20000000, 0x40000000
 NAMESPACES = CLONE_NEWNS | CLONE_NEWNET | CLONE_NEWPID | CLONE_NEWIPC | CLONE_NEWUTS
 MS_NOSUID, MS_NODEV, MS_NOEXEC, MS_REC, MS_PRIVATE = 2, 4, 8, 0x4000, 0x40000
-MS_BIND = 0x1000
+MS_BIND, MS_RDONLY, MS_REMOUNT = 0x1000, 1, 32
+MS_NOATIME, MS_NODIRATIME, MS_RELATIME = 1024, 2048, 1 << 21
 PR_SET_PDEATHSIG, PR_CAPBSET_DROP, PR_SET_NO_NEW_PRIVS = 1, 24, 38
 PR_CAP_AMBIENT, PR_CAP_AMBIENT_CLEAR_ALL = 47, 4
 #: the descriptor a forked worker's result pipe gets (``--fd``)
@@ -132,17 +134,10 @@ def _enter(header: dict) -> None:
         _libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)  # as --kill-child
         _mount("none", "/", None, MS_REC | MS_PRIVATE, None)
         os.chdir("/")  # pivot_root moves a root and cwd that are the old root
-        import subprocess
-
-        done = subprocess.run(
-            ["/bin/sh", header["script"]],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            env={"PATH": "/usr/sbin:/usr/bin:/sbin:/bin", "LANG": "C.UTF-8"},
-        )
-        if done.returncode != 0:
-            sys.stderr.write(done.stderr.decode(errors="replace")[-2000:])
+        try:
+            build_root(header["jail"])
+        except OSError as exc:
+            os.write(2, f"rlworker.zygote: the jail: {exc}\n".encode()[:2000])
             os._exit(125)
     elif level == "uid" and header.get("proc_option"):
         _check(_libc.unshare(CLONE_NEWNS | (CLONE_NEWIPC if header.get("ipc") else 0)), "unshare")
@@ -156,6 +151,78 @@ def _enter(header: dict) -> None:
     os.environ.clear()
     os.environ.update(header["env"])
     os.chdir(header.get("start_dir", "/"))
+
+
+#: mount(2) flags by the names ``mount -o`` gives them
+MOUNT_FLAGS = {"nosuid": MS_NOSUID, "nodev": MS_NODEV, "noexec": MS_NOEXEC}
+#: statvfs(3) flags (``f_flag``) -> the mount(2) flags a read-only remount keeps
+KEPT_FLAGS = (
+    (os.ST_NOSUID, MS_NOSUID),
+    (os.ST_NODEV, MS_NODEV),
+    (os.ST_NOEXEC, MS_NOEXEC),
+    (os.ST_NOATIME, MS_NOATIME),
+    (os.ST_NODIRATIME, MS_NODIRATIME),
+    (os.ST_RELATIME, MS_RELATIME),
+)
+#: pivot_root(2), which neither Python nor glibc wraps, by machine
+SYS_PIVOT_ROOT = {"x86_64": 155, "aarch64": 41, "riscv64": 41, "ppc64le": 203, "s390x": 217}
+MNT_DETACH = 2
+
+
+def _flags(names: list[str]) -> int:
+    out = 0
+    for name in names:
+        out |= MOUNT_FLAGS[name]
+    return out
+
+
+def _bind_read_only(source: str, target: str) -> None:
+    """``mount --rbind -o ro``: the tree bound, then its top remounted read-only, keeping
+    the flags the bind brought along (nosuid, nodev, noexec, atime)."""
+    _mount(source, target, None, MS_BIND | MS_REC, None)
+    kept = os.statvfs(target).f_flag
+    flags = MS_REMOUNT | MS_BIND | MS_RDONLY
+    for st, ms in KEPT_FLAGS:
+        if kept & st:
+            flags |= ms
+    _mount("none", target, None, flags, None)
+
+
+def build_root(steps: list) -> None:
+    """The jail's root, from the steps of :func:`grader.engine.sandbox.jail.namespace_steps`
+    (each one system call or two, where the shell script costs a ``mount`` program
+    each); the first that fails raises :class:`OSError`, naming it."""
+    for what, *a in steps:
+        if what == "tmpfs":
+            _mount("tmpfs", a[0], "tmpfs", _flags(a[1]), a[2])
+        elif what == "proc":
+            _mount("proc", a[0], "proc", _flags(a[1]), None)
+        elif what == "mkdir":
+            for path in a[0]:
+                os.makedirs(path, exist_ok=True)
+        elif what == "touch":
+            for path in a[0]:
+                os.close(os.open(path, os.O_WRONLY | os.O_CREAT, 0o644))
+        elif what == "symlink":
+            os.symlink(a[0], a[1])
+        elif what == "bind_ro":
+            _bind_read_only(a[0], a[1])
+        elif what == "bind":
+            _mount(a[0], a[1], None, MS_BIND, None)
+        elif what == "chdir":
+            os.chdir(a[0])
+        elif what == "pivot_root":
+            machine = os.uname().machine
+            number = SYS_PIVOT_ROOT.get(machine)
+            if number is None:
+                raise OSError(0, f"pivot_root: no system call number known for {machine}")
+            _check(_libc.syscall(number, a[0].encode(), a[1].encode()), "pivot_root")
+        elif what == "detach":
+            _check(_libc.umount2(a[0].encode(), MNT_DETACH), f"umount {a[0]}")
+        elif what == "rmdir":
+            os.rmdir(a[0])
+        else:
+            raise OSError(0, f"unknown jail step {what!r}")
 
 
 def _private_tmp(header: dict) -> None:

@@ -365,3 +365,48 @@ def test_the_graders_proc_entries_are_not_in_the_workers_pid_namespace(sandbox):
     seen = student_value(sandbox, source)
     assert seen.pop("listed") == [1], seen
     assert set(seen.values()) == {"FileNotFoundError"}, seen
+
+
+# --------------------------------------------------- the zygote's jail, as system calls
+#: a worker's mount table, what does not depend on the machine's numbering: mount
+#: point, per-mount options, file-system type, super-block options (the working
+#: directory's name differs per worker: left out)
+TABLE = """
+def f():
+    rows = []
+    for line in open("/proc/self/mountinfo"):
+        left, right = line.split(" - ", 1)
+        fields, after = left.split(), right.split()
+        if fields[4] not in ("/proc",) and not fields[4].startswith("/sandbox"):
+            rows.append([fields[4], fields[5], after[0], after[2]])
+    return sorted(rows)
+"""
+
+
+def _table(monkeypatch, zygote_on: bool) -> list:
+    monkeypatch.setenv("RLGRADER_ZYGOTE", "1" if zygote_on else "0")
+    with Sandbox(level=NAMESPACE) as sb:
+        assert sb.zygote is zygote_on
+        rows = student_value(sb, TABLE)
+    # each sandbox's run folder has a name of its own
+    return [[re.sub(r"rlgrader-run-[^/]+", "RUN", row[0]), *row[1:]] for row in rows]
+
+
+def test_the_zygotes_jail_is_the_scripts(monkeypatch):
+    """The zygote's worker builds its root with system calls (``build_root``) from the
+    same steps the shell script renders (``jail.namespace_steps``): the two mount
+    tables are the same, read-only binds, flags and sizes included.  Control: steps
+    whose binds are left writable give another table."""
+    native, script = _table(monkeypatch, True), _table(monkeypatch, False)
+    assert native == script
+    assert any("ro" in row[1].split(",") for row in native)  # the binds are there, read-only
+
+    from grader.engine.sandbox import jail
+
+    steps = jail.namespace_steps
+
+    def writable(*args, **kwargs):
+        return [["bind", *st[1:]] if st[0] == "bind_ro" else st for st in steps(*args, **kwargs)]
+
+    monkeypatch.setattr(jail, "namespace_steps", writable)
+    assert _table(monkeypatch, True) != script
