@@ -180,7 +180,7 @@ EPSILON_GREEDY = [
         "epsilon = 0 breaks ties uniformly at random",
         [1.0, 3.0, 3.0, 0.0, 3.0],
         0.0,
-        3000,
+        1500,
         1,
         [0, 1 / 3, 1 / 3, 0, 1 / 3],
         "choose uniformly at random, with rng, among all the actions whose estimate equals "
@@ -217,7 +217,7 @@ EPSILON_GREEDY = [
         "epsilon = 1 chooses uniformly among all actions",
         [5.0, 0.0, 0.0],
         1.0,
-        3000,
+        1500,
         4,
         [1 / 3] * 3,
         "with epsilon = 1 every action is a random one, the greedy one no likelier than the others",

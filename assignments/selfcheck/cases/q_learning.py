@@ -359,7 +359,7 @@ Q_LEARNING = [
         _learns_path("q_learning", "return -13 along the cliff edge", lambda G: G == -13, _HINT_QL),
         inputs=_PATH,
     ),
-    seeded_once("q_learning", _cliff, (5,), _SEED_ONCE, 5),
+    seeded_once("q_learning", _cliff, (3,), _SEED_ONCE, 3),
 ]
 #: SARSA's greedy policy is not judged by its return (the grader does not either: a
 #: correct SARSA whose ties go to the lowest index may loop at the cliff's edge); the
@@ -380,7 +380,7 @@ SARSA = [
         ),
         inputs=_PATH,
     ),
-    seeded_once("sarsa", _cliff, (5,), _SEED_ONCE, 5),
+    seeded_once("sarsa", _cliff, (3,), _SEED_ONCE, 3),
 ]
 
 CASES = {

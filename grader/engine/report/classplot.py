@@ -51,4 +51,4 @@ def summary_png(picture: ClassPicture) -> bytes:
     ax.set_ylabel("students")
     ax.set_title(f"final totals (max {picture.max_total})")
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    return _png(fig)
+    return _png(fig, tight=False)  # the layout has set the margins: one drawing, not two
