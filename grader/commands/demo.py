@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from grader.authoring.sample_class import build_class
-from grader.commands.grade import jobs_count
+from grader.commands.grade import default_jobs, jobs_count
 from grader.commands.paths import output_folder
 from grader.commands.similarity import run_similarity
 from grader.engine.pipeline import grade_class
@@ -22,12 +22,12 @@ HELP = "grade a small sample class and print its gradebook"
 def add_parser(sub) -> None:
     demo = sub.add_parser("demo", help=HELP)
     demo.add_argument("--out", default="out/demo", metavar="OUT")
-    demo.add_argument("--jobs", type=jobs_count, default=2, metavar="N")
+    demo.add_argument("--jobs", type=jobs_count, default=None, metavar="N")
 
 
 def main(args, parser) -> int:
     output_folder(args.out, "the output folder --out")
-    return run_demo(args.out, jobs=args.jobs)
+    return run_demo(args.out, jobs=args.jobs if args.jobs is not None else default_jobs())
 
 
 def run_demo(out: str, jobs: int = 2) -> int:

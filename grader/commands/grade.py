@@ -21,6 +21,20 @@ MSG_GRADER_ERRORS = (
 MSG_ERROR_LOG = "what failed, with tracebacks and the command that reproduces each: {log}"
 
 
+def default_jobs() -> int:
+    """``--jobs`` when it is not given: the cores this process may run on (its CPU
+    affinity, which a container or ``taskset`` narrows), at least 1.  Each student's
+    notebook runs its public and hidden workers at the same time, but their share of
+    a student's time is small now that worker starts and cases cost little, so one
+    student per core is what keeps the machine busy."""
+    import os
+
+    try:
+        return max(1, min(MAX_JOBS, len(os.sched_getaffinity(0))))
+    except (AttributeError, OSError):  # not Linux
+        return max(1, min(MAX_JOBS, os.cpu_count() or 1))
+
+
 def jobs_count(text: str) -> int:
     """``--jobs``: 1 to :data:`MAX_JOBS` (argparse turns the error into exit 2)."""
     import argparse
@@ -48,10 +62,10 @@ def add_parser(sub) -> None:
     grade.add_argument(
         "--jobs",
         type=jobs_count,
-        default=1,
+        default=None,
         metavar="N",
         help=f"students graded in parallel, 1 to {MAX_JOBS}, at most the class size "
-        "(default 1; use the number of cores)",
+        "(default: the cores this machine lets the grader use)",
     )
     grade.add_argument(
         "--only",
@@ -119,7 +133,7 @@ def main(args, parser) -> int:
     book = grade_class(
         args.submissions,
         args.out,
-        jobs=args.jobs,
+        jobs=args.jobs if args.jobs is not None else default_jobs(),
         only=args.only,
         verbosity=verbosity,
         isolation=args.isolation,
