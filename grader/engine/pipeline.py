@@ -229,6 +229,9 @@ class _Run:
                 grading_process.reset_config()
         else:
             self.probe.close()
+            from grader.engine.report import render
+
+            render.warm()  # the feedback's templates compiled once, here, for every pool process
             self._grade_parallel(config, keys, bar)
         book = self.final_book()
         report.write_gradebook(book)

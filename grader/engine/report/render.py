@@ -53,6 +53,23 @@ def _env(kind: str) -> jinja2.Environment:
     return env
 
 
+#: the templates one student's feedback is drawn with, by the escaping they are read with
+FEEDBACK_TEMPLATES = {
+    "md": ("feedback.md.j2", "_cases.md.j2", "gradescope.md.j2"),
+    "html": ("feedback.html.j2",),
+    "text": ("comment.txt.j2",),
+}
+
+
+def warm() -> None:
+    """Compile the feedback's templates now (about 0.3 s of CPU): a process pool forked
+    after this inherits them, instead of every pool process compiling its own."""
+    for kind, names in FEEDBACK_TEMPLATES.items():
+        for name in names:
+            _env(kind).get_template(name)
+    _css()
+
+
 @cache
 def _css() -> Markup:
     return Markup((TEMPLATES / "feedback.css").read_text(encoding="utf-8").rstrip("\n"))
