@@ -17,7 +17,7 @@ from fixtures.variants import MISTAKES
 from grader.engine import notebook as notebook_stage
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge import check, score
-from grader.engine.judge.specs import callees, stats
+from grader.engine.judge.specs import callees, get_spec, stats
 from grader.engine.notebook import grade_notebook
 from grader.engine.sandbox import Sandbox
 
@@ -40,16 +40,17 @@ def test_frequency_message_and_tie_hint(sandbox):
     m = BY_NAME["argmax_ties"]
     q = graded(sandbox, "bandits", m.sources, only=[m.qid])[m.qid]
     case = q.cases[1]  # Q = [1, 3, 3, 0, 3], epsilon = 0
+    n = get_spec(m.qid).cases()[1].plan["n"]  # the self-check's draws
     assert case.message == stats.MSG_FREQ.format(
         a=1,
         got=1.0,
-        n=3000,
+        n=n,
         want=1 / 3,
-        lo=1 / 3 - stats.Z_LIMIT * (3000 * 2 / 9) ** 0.5 / 3000,
-        hi=1 / 3 + stats.Z_LIMIT * (3000 * 2 / 9) ** 0.5 / 3000,
+        lo=1 / 3 - stats.Z_LIMIT * (n * 2 / 9) ** 0.5 / n,
+        hi=1 / 3 + stats.Z_LIMIT * (n * 2 / 9) ** 0.5 / n,
     )
     assert case.message.startswith(
-        "action 1 was chosen in 100.0% of 3000 draws; a correct "
+        f"action 1 was chosen in 100.0% of {n} draws; a correct "
         "implementation chooses it with probability 33.3%"
     )
     assert "np.argmax always returns the first maximum" in case.hint

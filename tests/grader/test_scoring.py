@@ -32,3 +32,24 @@ def test_a_gate_earns_nothing_alone_and_halves_when_failed():
     halved = question_score([case(0.0, public=True, gate=True), case(1.0), case(1.0)])
     assert halved == pytest.approx(GATE_FACTOR)
     assert question_score([case(1.0, public=True, gate=True), case(1.0)]) == 1.0
+
+
+def test_a_case_whose_part_was_credited_to_its_callee_says_so():
+    """Every part passed, one only because its fault is a wrong callee's: the case's
+    message and reason are the credit's, not a plain "correct" (control: the same parts
+    without the credit read "correct")."""
+    from grader.engine.judge import check
+    from grader.engine.judge.specs.callees import LINKS, REASON_CALLEE, credited
+
+    link = next(link for link in LINKS if link.caller == "q_learning.sarsa")
+    parts = [(3.0, check.ok(message="matches the update")), (1.0, check.ok())]
+    for v, label in zip(parts, ("update rule", "behaviour"), strict=True):
+        v[1].label = label
+    plain = check.combine(parts)
+    assert plain.passed and plain.message == check.MSG_OK and plain.reason == check.REASON_OK
+    behaviour = credited(link)
+    behaviour.label = "behaviour"
+    got = check.combine([parts[0], (1.0, behaviour)])
+    assert got.passed
+    assert got.reason == REASON_CALLEE.format(callee=link.name)
+    assert got.message == behaviour.message

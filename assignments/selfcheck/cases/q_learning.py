@@ -279,6 +279,8 @@ _cliff = Fresh.gym("CliffWalking-v1")
 #: the learners' public runs (the grader replays the same runs through the update rule)
 _SHAPE_SEED = Inputs((_cliff, 3), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
 _PATH = Inputs((_cliff, 150), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
+#: SARSA's run is judged by its table, not by a greedy policy: a shorter one will do
+_SARSA_RUN = Inputs((_cliff, 50), _PATH.kwargs)
 
 
 def greedy_return(Q, max_steps: int = 100) -> float:
@@ -315,11 +317,11 @@ def _learner_shape_and_seed(name: str, hint: str):
     return run
 
 
-def _learns_path(name: str, want: str, ok, hint: str):
+def _learns_path(name: str, want: str, ok, hint: str, inputs: Inputs = _PATH):
     def run(fn):
-        kwargs = _PATH.kwargs
-        call = call_text(name, _PATH.args, kwargs)
-        Q = np.asarray(fn(_cliff.make(), *_PATH.args[1:], **kwargs), dtype=float)
+        kwargs = inputs.kwargs
+        call = call_text(name, inputs.args, kwargs)
+        Q = np.asarray(fn(_cliff.make(), *inputs.args[1:], **kwargs), dtype=float)
         if Q.shape != (48, 4):
             return Failure(call, "Q of shape (48, 4)", f"shape {Q.shape}", hint=hint)
         if ok is None:
@@ -371,14 +373,15 @@ SARSA = [
         inputs=_TWICE,
     ),
     Property(
-        "CliffWalking, 150 episodes: a finite Q that learned something",
+        "CliffWalking, 50 episodes: a finite Q that learned something",
         _learns_path(
             "sarsa",
             "a finite Q, not all zero",
             None,
             _HINT_SL,
+            _SARSA_RUN,
         ),
-        inputs=_PATH,
+        inputs=_SARSA_RUN,
     ),
     seeded_once("sarsa", _cliff, (3,), _SEED_ONCE, 3),
 ]

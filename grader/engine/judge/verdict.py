@@ -76,11 +76,18 @@ def fail(message: str, reason: str, **kw: Any) -> Verdict:
 
 
 def combine(parts: Sequence[tuple[float, Verdict]], label: str = "") -> Verdict:
-    """A weighted combination of part verdicts (each keeps its own message)."""
+    """A weighted combination of part verdicts (each keeps its own message).  When every
+    part passed, one that passed with a reason of its own (a part credited to a wrong
+    callee: :func:`.specs.callees.credited`) gives the case its message, so the case
+    says what it passed with, not just "correct"."""
     total = sum(w for w, _ in parts)
     score = sum(w * v.score for w, v in parts) / total if total else 0.0
     failed = [v for _, v in parts if not v.passed]
-    if len(parts) > 1 and all(v.label for _, v in parts):
+    provisos = [v for _, v in parts if v.passed and v.reason != REASON_OK]
+    if not failed and provisos:
+        message = "; ".join(dict.fromkeys(v.message for v in provisos))
+        reason = "; ".join(dict.fromkeys(v.reason for v in provisos))
+    elif len(parts) > 1 and all(v.label for _, v in parts):
         names = ", ".join(v.label for v in failed)
         message = reason = MSG_PARTS.format(names=names) if failed else ""
     else:

@@ -118,7 +118,8 @@ def learning_setups(rule: str):
     # own greedy policy loops forever in 15% of seeds (its Q is exact by the replay)
     first = "optimal" if rule == "Q-learning" else None
     return [
-        (cliff, 100, 0.5, 1.0, 0.1, first, False),
+        # (SARSA's table is judged by the replay alone: a shorter run shows it as well)
+        (cliff, 100 if rule == "Q-learning" else 50, 0.5, 1.0, 0.1, first, False),
         (grid, 100, 0.2, 0.9, 0.2, None, False),
         (cross, 50, 0.5, 0.9, 1.0, None, False),
     ]
