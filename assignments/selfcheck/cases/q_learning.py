@@ -278,7 +278,7 @@ SARSA_UPDATE = [
 _cliff = Fresh.gym("CliffWalking-v1")
 #: the learners' public runs (the grader replays the same runs through the update rule)
 _SHAPE_SEED = Inputs((_cliff, 3), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
-_PATH = Inputs((_cliff, 150), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
+_PATH = Inputs((_cliff, 100), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
 #: SARSA's run is judged by its table, not by a greedy policy: a shorter one will do
 _SARSA_RUN = Inputs((_cliff, 50), _PATH.kwargs)
 

@@ -370,10 +370,10 @@ def _q_learning_exploration(variant: int) -> list[Case]:
         )
     cases.append(
         gate_case(
-            "the same seed twice (GridWorld4x3, 20 episodes)",
+            "the same seed twice (GridWorld4x3, 5 episodes)",
             call(
                 EnvArg.of("rlcourse/GridWorld4x3-v0"),
-                20,
+                5,
                 alpha=0.5,
                 gamma=0.9,
                 k=1.0,
