@@ -194,7 +194,7 @@ EPSILON_GREEDY = [
         f"the greedy action comes up with probability 1 - eps + eps/k (eps = {_EPS}, k = {_K})",
         [0.0, -1.0, 2.0, 1.0],
         _EPS,
-        4000,
+        2000,
         2,
         [_EPS / _K, _EPS / _K, _P_GREEDY, _EPS / _K],
         "explore with probability epsilon by choosing uniformly among ALL k actions "

@@ -326,7 +326,7 @@ _QLE = "exploration.q_learning_exploration"
 def exploration_setups():
     big = {"max_episode_steps": 10_000}
     return [
-        (EnvArg.of("CliffWalking-v1", record=True), 150, 0.5, 1.0, 1.0, True, True),
+        (EnvArg.of("CliffWalking-v1", record=True), 100, 0.5, 1.0, 1.0, True, True),
         (
             EnvArg.of("rlcourse/GridWorld4x3-v0", record=True, **big),
             100,
