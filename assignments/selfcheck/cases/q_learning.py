@@ -276,6 +276,7 @@ SARSA_UPDATE = [
 
 # ------------------------------------------------------------- q_learning and sarsa
 _cliff = Fresh.gym("CliffWalking-v1")
+_grid = Fresh.gym("rlcourse/GridWorld4x3-v0")
 #: the learners' public runs (the grader replays the same runs through the update rule);
 #: the same-seed pair on CliffWalking, whose only randomness is the behaviour's: a
 #: generator that ignores the seed gives the same table for another seed there (in a
@@ -364,7 +365,9 @@ Q_LEARNING = [
         _learns_path("q_learning", "return -13 along the cliff edge", lambda G: G == -13, _HINT_QL),
         inputs=_PATH,
     ),
-    seeded_once("q_learning", _cliff, (3,), _SEED_ONCE, 3),
+    seeded_once(
+        "q_learning", _grid, (3,), _SEED_ONCE, 3
+    ),  # short episodes: resets are what it checks
 ]
 #: SARSA's greedy policy is not judged by its return (the grader does not either: a
 #: correct SARSA whose ties go to the lowest index may loop at the cliff's edge); the
@@ -386,7 +389,7 @@ SARSA = [
         ),
         inputs=_SARSA_RUN,
     ),
-    seeded_once("sarsa", _cliff, (3,), _SEED_ONCE, 3),
+    seeded_once("sarsa", _grid, (3,), _SEED_ONCE, 3),
 ]
 
 CASES = {

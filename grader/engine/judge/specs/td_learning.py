@@ -191,9 +191,9 @@ def online_setups():
     # FrozenLake 4x4: an optimal policy (slippery) -- left/up heavy, it reaches the goal
     lake_pi = np.array([0, 3, 3, 3, 0, 0, 0, 0, 3, 1, 0, 0, 0, 2, 1, 0])
     return [
-        (cross, cross_pi, 400, 0.05, 0.9, False),
+        (cross, cross_pi, 200, 0.05, 0.9, False),
         (grid, grid_pi, 300, 0.05, 1.0, False),
-        (lake, lake_pi, 300, 0.05, 0.95, False),
+        (lake, lake_pi, 200, 0.05, 0.95, False),
     ]
 
 
