@@ -45,19 +45,25 @@ def points(book: dict, student: str) -> dict[str, float]:
 
 @pytest.fixture(scope="session")
 def reference_class(tmp_path_factory) -> tuple[Path, Path, dict]:
-    """A graded class: the reference, the stubs, and the GOOD variants."""
-    from fixtures.variants import GOOD
+    """A graded class: the reference, the stubs, and the GOOD variants.  Graded once per
+    test run, in whichever pytest process asks first (:func:`fixtures.shared.made_once`):
+    ``test_grading_classes.py`` and ``test_feedback_browser.py`` read the same folders,
+    and must not write into them."""
+    from fixtures.shared import made_once
 
-    root = tmp_path_factory.mktemp("reference-class")
-    subs = root / "subs"
-    students = {
-        "reference": {t: samples.filled(t) for t in TOPICS},
-        "stubs": {t: samples.stub_notebook(t) for t in TOPICS},
-        "different": {t: notebook(t, GOOD[t], standalone=False) for t in TOPICS},
-    }
-    write_class(subs, students)
-    book = grade_cli(subs, root / "out", "--jobs", "2")
-    return subs, root / "out", book
+    def make(root: Path) -> None:
+        from fixtures.variants import GOOD
+
+        students = {
+            "reference": {t: samples.filled(t) for t in TOPICS},
+            "stubs": {t: samples.stub_notebook(t) for t in TOPICS},
+            "different": {t: notebook(t, GOOD[t], standalone=False) for t in TOPICS},
+        }
+        write_class(root / "subs", students)
+        grade_cli(root / "subs", root / "out", "--jobs", "2")
+
+    root = made_once(tmp_path_factory, "reference-class", make)
+    return root / "subs", root / "out", json.loads((root / "out" / "gradebook.json").read_text())
 
 
 def write_files(root: Path, files: dict[str, bytes]) -> Path:
