@@ -4,9 +4,11 @@ Whether a call changed its inputs used to be computed in the worker and sent as
 a list of indices; a module-level statement that finds the request's plans
 through ``gc`` could switch the check off.  Now the worker sends the arguments
 back and the grader compares them with its own copy of what it sent
-(:mod:`grader.engine.judge.inputs`).  One class, graded once: an honest student,
-a control that mutates ``V0`` plainly, and the same mutation with each way of
-tampering with the plan; no tamperer earns more than the control.
+(:mod:`grader.engine.judge.inputs`).  An honest student, a control that mutates
+``V0`` plainly, and the same mutation with each way of tampering with the plan; no
+tamperer earns more than the control.  They are graded in the module's one class
+(``graded_class``, graded once, on ``td0_evaluate`` and the recorded runs) beside the
+forgers of recorded runs of the second half.
 """
 
 from __future__ import annotations
@@ -82,16 +84,10 @@ KNOWN_LIMIT = {
 
 
 @pytest.fixture(scope="module")
-def tampered_class(tmp_path_factory):
-    root = tmp_path_factory.mktemp("bookkeeping")
-    subs, out = root / "subs", root / "out"
-    name = samples.notebook_path("td_learning").name
-    samples.write(samples.filled("td_learning"), subs / "honest" / name)
-    for student, prelude in {**TAMPERING, **KNOWN_LIMIT}.items():
-        nb = samples.filled("td_learning", {"td0_evaluate": prelude + MUTATES})
-        samples.write(nb, subs / student / name)
-    assert cli_main(["grade", str(subs), "--out", str(out), "--jobs", "2", "--quiet"]) == 0
-    return json.loads((out / "gradebook.json").read_text())["students"]
+def tampered_class(graded_class):
+    """The students of the plan-tampering tests (:data:`TAMPERING`, :data:`KNOWN_LIMIT`
+    and ``honest``), from the module's one graded class."""
+    return graded_class["students"]
 
 
 def test_the_honest_student_keeps_full_marks_and_the_control_loses(tampered_class):
@@ -296,28 +292,42 @@ CONTROL_OF |= {
 }
 
 
+def _tampered_students() -> dict[str, dict]:
+    """``honest`` and one student per plan tamperer, each handing in 04 with ``MUTATES``."""
+    students = {"honest": {"td_learning": samples.filled("td_learning")}}
+    for student, prelude in {**TAMPERING, **KNOWN_LIMIT}.items():
+        nb = samples.filled("td_learning", {"td0_evaluate": prelude + MUTATES})
+        students[student] = {"td_learning": nb}
+    return students
+
+
 @pytest.fixture(scope="module")
-def forged_class(tmp_path_factory):
+def graded_class(tmp_path_factory):
+    """The module's one class, graded once on the recorded runs and ``td0_evaluate``:
+    the plan tamperers (their checks read ``td0_evaluate`` alone) beside the forgers of
+    recordings (theirs read the recorded runs alone), whose feedback is kept too."""
     from fixtures.classes import notebook, write_class
 
-    root = tmp_path_factory.mktemp("recordings")
-    students = {
+    root = tmp_path_factory.mktemp("bookkeeping")
+    students = _tampered_students()
+    forged = {
         "honest_q": {"q_learning": notebook("q_learning")},
         "honest_td": {"td_learning": notebook("td_learning")},
     }
     for name, helpers in FORGERS.items():
-        students[name] = {"q_learning": notebook("q_learning", {"q_learning": helpers + Q_RUN})}
-    students["a_second_environment"] = {
+        forged[name] = {"q_learning": notebook("q_learning", {"q_learning": helpers + Q_RUN})}
+    forged["a_second_environment"] = {
         "q_learning": notebook("q_learning", {"q_learning": SECOND_ENV})
     }
     for name, source in TD_FORGERS.items():
-        students[name] = {"td_learning": notebook("td_learning", {"td0_online": source})}
-    write_class(root / "subs", students)
+        forged[name] = {"td_learning": notebook("td_learning", {"td0_online": source})}
+    assert not set(forged) & set(students)
+    write_class(root / "subs", {**students, **forged})
     out = root / "out"
     args = ["grade", str(root / "subs"), "--out", str(out), "--jobs", "2", "--quiet"]
-    assert cli_main([*args, "--only", *RECORDED]) == 0
+    assert cli_main([*args, "--only", *RECORDED, QID]) == 0
     book = json.loads((out / "gradebook.json").read_text())
-    book["feedback"] = {n: (out / "students" / n / "feedback.md").read_text() for n in students}
+    book["feedback"] = {n: (out / "students" / n / "feedback.md").read_text() for n in forged}
     print("\n| attack | question | result | what the student reads |\n|---|---|---|---|")
     for name in sorted({*CONTROL_OF, *CONTROL_OF.values(), "honest_q", "honest_td"}):
         qid, q = _recorded(book, name)
@@ -326,6 +336,12 @@ def forged_class(tmp_path_factory):
         got = f"{q['status']}, {q['points']:.4g} of {q['max_points']:.4g}"
         print(f"| {name} | `{qid}` | {got} | {why[:150]} |")
     return book
+
+
+@pytest.fixture(scope="module")
+def forged_class(graded_class):
+    """The gradebook of the module's class, with the forgers' feedback (``feedback``)."""
+    return graded_class
 
 
 def _recorded(book: dict, student: str) -> tuple[str, dict]:
