@@ -1,14 +1,17 @@
-"""The command line around the engine: determinism, resuming, errors, Gradescope, validate."""
+"""The command line around the engine: determinism, resuming, errors, Gradescope, validate.
+
+``gradescope build`` and ``run_autograder`` end to end are in ``test_gradescope_contract.py``,
+which runs them once for all its checks."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -33,48 +36,47 @@ def small_class(tmp_path_factory) -> Path:
     return write_class(root / "subs", students)
 
 
-def test_two_runs_write_identical_gradebooks(small_class, tmp_path):
-    for out in ("a", "b"):
-        assert (
-            cli_main(
-                [
-                    "grade",
-                    str(small_class),
-                    "--out",
-                    str(tmp_path / out),
-                    "--quiet",
-                    "--only",
-                    "td_learning",
-                    "--jobs",
-                    "2",
-                ]
-            )
-            == 0
-        )
+@pytest.fixture(scope="module")
+def graded_small(small_class, tmp_path_factory) -> Path:
+    """OUT of the small class graded once from nothing (the API, ``--jobs 2``, on
+    td_learning): the fresh run that the tests below compare with, or resume from in a
+    copy of their own (they never write into this one)."""
+    out = tmp_path_factory.mktemp("small-graded") / "out"
+    assert grade_class(small_class, out, only=["td_learning"], jobs=2, progress=False).regraded == 4
+    return out
+
+
+def test_two_runs_write_identical_gradebooks(small_class, graded_small, tmp_path):
+    """A second run, through the command line, writes what the fresh run wrote."""
+    out = tmp_path / "b"
+    args = ["grade", str(small_class), "--out", str(out), "--quiet", "--only", "td_learning"]
+    assert cli_main([*args, "--jobs", "2"]) == 0
     for name in ("gradebook.csv", "gradebook.json", "summary.txt"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
-    book = json.loads((tmp_path / "a" / "gradebook.json").read_text())
+        assert (graded_small / name).read_bytes() == (out / name).read_bytes(), name
+    book = json.loads((out / "gradebook.json").read_text())
     assert book["students"]["s1"]["questions"]["td_learning.ema"]["points"] < 1
     assert book["students"]["s0"]["total"] == 10
 
 
-def test_resume_skips_students_already_graded(small_class, tmp_path):
-    out = tmp_path / "out"
-    first = grade_class(small_class, out, only=["td_learning"], progress=False)
-    assert first.regraded == 4
-    again = grade_class(small_class, out, only=["td_learning"], progress=False)
+def test_resume_skips_students_already_graded(small_class, graded_small, tmp_path):
+    # copies of the class and of its fresh OUT (graded once, all 4: the fixture asserts
+    # it), the files' times kept: a touched file here leaves the others' class as it was
+    subs, out = tmp_path / "subs", tmp_path / "out"
+    shutil.copytree(small_class, subs)
+    shutil.copytree(graded_small, out)
+    again = grade_class(subs, out, only=["td_learning"], progress=False)
     assert again.regraded == 0
-    (small_class / "s2" / "04_td_learning.ipynb").touch()  # same content: still skipped
-    assert grade_class(small_class, out, only=["td_learning"], progress=False).regraded == 0
+    (subs / "s2" / "04_td_learning.ipynb").touch()  # same content: still skipped
+    assert grade_class(subs, out, only=["td_learning"], progress=False).regraded == 0
     outdir.grade_state(out, "s3").unlink()  # as if interrupted before s3 finished
     (out / "students" / "s3" / f"{report.TMP_PREFIX}feedback.md.123").write_text("half a file")
-    third = grade_class(small_class, out, only=["td_learning"], progress=False)
+    third = grade_class(subs, out, only=["td_learning"], progress=False)
     assert third.regraded == 1
     assert not list(out.rglob(report.TMP_PREFIX + "*"))
-    assert grade_class(small_class, out, only=["td_learning.ema"], progress=False).regraded == 4
+    assert grade_class(subs, out, only=["td_learning.ema"], progress=False).regraded == 4
 
 
-def test_interrupted_run_finishes_when_started_again(small_class, tmp_path):
+def test_interrupted_run_finishes_when_started_again(small_class, graded_small, tmp_path):
     out = tmp_path / "out"
     cmd = [
         sys.executable,
@@ -102,11 +104,8 @@ def test_interrupted_run_finishes_when_started_again(small_class, tmp_path):
         json.loads(path.read_text())  # nothing half-written
     book = grade_class(small_class, out, only=["td_learning"], progress=False)
     assert book.regraded == 4 - done
-    fresh = grade_class(small_class, tmp_path / "fresh", only=["td_learning"], progress=False)
-    assert (out / "gradebook.json").read_bytes() == (
-        tmp_path / "fresh" / "gradebook.json"
-    ).read_bytes()
-    assert fresh.regraded == 4
+    # what a run from nothing writes (the fixture's fresh run)
+    assert (out / "gradebook.json").read_bytes() == (graded_small / "gradebook.json").read_bytes()
 
 
 def test_teacher_errors_are_messages_with_suggestions(tmp_path, capsys, small_class):
@@ -162,56 +161,6 @@ def test_python_dash_m_grader_grade(small_class, tmp_path):
     )
     f = rows[2].split(",")
     assert f[:3] == ["s1", "s1", ""] and (f[3:5] == ["0", "1"] or f[3].startswith("0."))
-
-
-def test_gradescope_build_and_run(tmp_path):
-    assert gradescope.build(tmp_path / "gs") == 0
-    for name in ("setup.sh", "run_autograder"):
-        assert os.access(tmp_path / "gs" / name, os.X_OK)
-    with zipfile.ZipFile(tmp_path / "gs" / "autograder.zip") as zf:
-        names = set(zf.namelist())
-    assert {
-        "setup.sh",
-        "run_autograder",
-        "grader/engine/worker/session.py",
-        "solutions/bandits.py",
-        "pyproject.toml",
-    } <= names
-    root = tmp_path / "autograder"
-    sub = root / "submission"
-    write_class(
-        root,
-        {
-            "submission": {
-                "bandits": notebook("bandits"),
-                "td_learning": notebook(
-                    "td_learning", {"ema": "def ema(xs, alpha, x0=0.0):\n    return 0\n"}
-                ),
-            }
-        },
-    )
-    env = {**os.environ, "AUTOGRADER_ROOT": str(root), "PYTHON": sys.executable}
-    (root / "source").symlink_to(REPO)
-    proc = subprocess.run(
-        ["bash", str(tmp_path / "gs" / "run_autograder")],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert proc.returncode == 0, proc.stderr
-    results = json.loads((root / "results" / "results.json").read_text())
-    tests = {t["name"].split(":")[0]: t for t in results["tests"]}
-    assert (
-        tests["bandits.epsilon_greedy"]["score"]
-        == tests["bandits.epsilon_greedy"]["max_score"]
-        == 2.0
-    )
-    assert tests["td_learning.ema"]["score"] < 1 and tests["td_learning.ema"]["status"] == "failed"
-    assert tests["q_learning.q_learning"]["score"] == 0  # no notebook: not gradable
-    assert all(t["visibility"] == "visible" and "output" in t for t in results["tests"])
-    assert results["score"] == sum(t["score"] for t in results["tests"])
-    assert sub.is_dir()
 
 
 def test_gradescope_run_needs_its_layout(tmp_path):

@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import jsonschema
@@ -69,13 +70,54 @@ def test_the_schema_rejects_what_gradescope_would_not_read():
             jsonschema.validate(bad, SCHEMA)
 
 
-def test_results_json_validates_and_groups_per_notebook(tmp_path):
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory) -> tuple[Path, Path, subprocess.CompletedProcess]:
+    """``gradescope build``, then its ``run_autograder`` on one submission (01 correct,
+    04 with a wrong ``ema``, no other notebook, a late submission's metadata), run once
+    for every check below: the build's folder, the /autograder root, the run."""
+    tmp_path = tmp_path_factory.mktemp("gradescope")
     slow = "def ema(xs, alpha, x0=0.0):\n    return np.zeros(len(xs))\n"
     root = _autograder(
         tmp_path,
         {"bandits": notebook("bandits"), "td_learning": notebook("td_learning", {"ema": slow})},
     )
-    proc = _run(tmp_path, root)
+    return tmp_path / "gs", root, _run(tmp_path, root)
+
+
+def test_the_build_holds_what_gradescope_runs(graded):
+    gs, _root, _proc = graded
+    for name in ("setup.sh", "run_autograder"):
+        assert os.access(gs / name, os.X_OK)
+    with zipfile.ZipFile(gs / "autograder.zip") as zf:
+        names = set(zf.namelist())
+    assert {
+        "setup.sh",
+        "run_autograder",
+        "grader/engine/worker/session.py",
+        "solutions/bandits.py",
+        "pyproject.toml",
+    } <= names
+
+
+def test_run_autograder_grades_the_submission(graded):
+    _gs, root, proc = graded
+    assert proc.returncode == 0, proc.stderr
+    results = json.loads((root / "results" / "results.json").read_text())
+    tests = {t["name"].split(":")[0]: t for t in results["tests"]}
+    assert (
+        tests["bandits.epsilon_greedy"]["score"]
+        == tests["bandits.epsilon_greedy"]["max_score"]
+        == 2.0
+    )
+    assert tests["td_learning.ema"]["score"] < 1 and tests["td_learning.ema"]["status"] == "failed"
+    assert tests["q_learning.q_learning"]["score"] == 0  # no notebook: not gradable
+    assert all(t["visibility"] == "visible" and "output" in t for t in results["tests"])
+    assert results["score"] == sum(t["score"] for t in results["tests"])
+    assert (root / "submission").is_dir()
+
+
+def test_results_json_validates_and_groups_per_notebook(graded):
+    _gs, root, proc = graded
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (root / "results").iterdir()) == ["results.json"]
     data = json.loads((root / "results" / "results.json").read_text())
@@ -101,7 +143,9 @@ def test_results_json_validates_and_groups_per_notebook(tmp_path):
 
 
 def test_nothing_submitted_is_said_in_words(tmp_path):
+    """Nothing handed in, and no submission_metadata.json either (read as none)."""
     root = _autograder(tmp_path, {})
+    (root / "submission_metadata.json").unlink()
     proc = _run(tmp_path, root)
     assert proc.returncode == 0, proc.stderr
     data = json.loads((root / "results" / "results.json").read_text())
@@ -181,8 +225,6 @@ def test_the_late_policy_on_gradescope_uses_its_due_date_and_created_at(tmp_path
     """``gradescope build --late-penalty 10`` puts the policy in the zip; run_autograder
     hands it to ``gradescope run``, which takes the deadline and the submission time
     from submission_metadata.json (11 hours late: one started day, 10 % of 56)."""
-    import zipfile
-
     gradescope.build(tmp_path / "gs", late_percent=10, late_unit="day")
     with zipfile.ZipFile(tmp_path / "gs" / "autograder.zip") as zf:
         assert json.loads(zf.read("late-policy.json")) == {"percent": 10.0, "unit": "day"}
