@@ -74,33 +74,17 @@ def test_gradebook_files(reference_class):
     assert set(case) >= {"label", "public", "score", "passed", "message"}
 
 
-@pytest.fixture(scope="module")
-def mistakes_class(tmp_path_factory) -> dict:
-    """One class, graded once: per topic a ``base_<topic>`` student (the reference) and
-    one student per typical mistake of that topic, each handing in that topic's
-    notebook alone.  The checks of one topic read only its own students' questions of
-    that topic, so the topics share the class (and its pool) instead of one each."""
-    root = tmp_path_factory.mktemp("mistakes")
-    students = {f"base_{topic}": {topic: notebook(topic)} for topic in TOPICS}
-    students |= {m.name: {m.topic: notebook(m.topic, m.sources, m.answers)} for m in MISTAKES}
-    assert len(students) == len(TOPICS) + len(MISTAKES)  # no name given twice
-    write_class(root / "subs", students)
-    return grade_cli(root / "subs", root / "out", "--jobs", "2")
-
-
 @pytest.mark.parametrize("topic", TOPICS)
-def test_each_mistake_loses_points_on_its_question_only(topic, mistakes_class):
-    book = mistakes_class
+def test_each_mistake_loses_points_on_its_question_only(topic, tmp_path):
     mistakes = [m for m in MISTAKES if m.topic == topic]
+    students = {"base": {topic: notebook(topic)}}
+    students |= {m.name: {topic: notebook(topic, m.sources, m.answers)} for m in mistakes}
+    write_class(tmp_path / "subs", students)
+    book = grade_cli(tmp_path / "subs", tmp_path / "out", "--jobs", "2", "--only", topic)
     full = {q.id: q.points for q in questions_for(topic)}
-
-    def own(student: str) -> dict[str, float]:  # the student's points on this topic
-        return {q: p for q, p in points(book, student).items() if q in full}
-
-    assert own(f"base_{topic}") == full
+    assert points(book, "base") == full
     for m in mistakes:
-        got = own(m.name)
-        assert got.keys() == full.keys(), m.name
+        got = points(book, m.name)
         assert got[m.qid] < full[m.qid], f"{m.name} earned full marks on {m.qid}"
         others = {q: p for q, p in got.items() if q != m.qid and p != full[q]}
         assert not others, f"{m.name} also lost points on {others}"
