@@ -46,9 +46,14 @@ def _autograder(tmp_path: Path, files: dict) -> Path:
     return root
 
 
-def _run(tmp_path: Path, root: Path) -> subprocess.CompletedProcess:
+def _run(tmp_path: Path, root: Path, cache: Path | None = None) -> subprocess.CompletedProcess:
+    """``gradescope build`` into ``tmp_path/gs``, then its ``run_autograder`` on ``root``;
+    with ``cache``, the expected values are read from there (RLGRADER_CACHE) instead of
+    being computed into ``root/grader-cache`` as on Gradescope, where it starts empty."""
     gradescope.build(tmp_path / "gs")
     env = {**os.environ, "AUTOGRADER_ROOT": str(root), "PYTHON": sys.executable}
+    if cache is not None:
+        env["RLGRADER_CACHE"] = str(cache)
     return subprocess.run(
         ["bash", str(tmp_path / "gs" / "run_autograder")],
         env=env,
@@ -142,11 +147,15 @@ def test_results_json_validates_and_groups_per_notebook(graded):
     )
 
 
-def test_nothing_submitted_is_said_in_words(tmp_path):
-    """Nothing handed in, and no submission_metadata.json either (read as none)."""
+def test_nothing_submitted_is_said_in_words(tmp_path, graded):
+    """Nothing handed in, and no submission_metadata.json either (read as none).  The
+    expected values come from the cache ``graded``'s run filled: computing them all again
+    from an empty cache cost this test most of its time."""
     root = _autograder(tmp_path, {})
     (root / "submission_metadata.json").unlink()
-    proc = _run(tmp_path, root)
+    _gs, graded_root, _proc = graded
+    assert (graded_root / "grader-cache").is_dir()  # where run_autograder put it
+    proc = _run(tmp_path, root, cache=graded_root / "grader-cache")
     assert proc.returncode == 0, proc.stderr
     data = json.loads((root / "results" / "results.json").read_text())
     jsonschema.validate(data, SCHEMA)
