@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import shutil
 
 import pytest
 from conftest import done_bytes as done
@@ -35,18 +36,30 @@ def snapshot(out) -> dict:
     return {"book": book, "rows": rows, "files": files}
 
 
-@pytest.fixture
-def graded(tmp_path):
+@pytest.fixture(scope="module")
+def graded_once(tmp_path_factory):
+    """Two stubs and the reference, graded once on 01 (the module's one first run)."""
+    root = tmp_path_factory.mktemp("regrade")
     subs = write(
-        tmp_path / "subs",
+        root / "subs",
         {
             "ann/01_bandits.ipynb": stub(),
             "bob/01_bandits.ipynb": stub(),
             "cy/01_bandits.ipynb": done(),
         },
     )
-    out = tmp_path / "out"
+    out = root / "out"
     assert grade(subs, out, *BANDITS) == 0
+    return subs, out
+
+
+@pytest.fixture
+def graded(graded_once, tmp_path):
+    """A copy of the graded class and its OUT (the files' times kept) for one test to
+    change and regrade, and the snapshot of that OUT before it does."""
+    subs, out = tmp_path / "subs", tmp_path / "out"
+    shutil.copytree(graded_once[0], subs)
+    shutil.copytree(graded_once[1], out)
     return subs, out, snapshot(out)
 
 
