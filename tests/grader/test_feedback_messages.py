@@ -11,9 +11,10 @@ import json
 
 import nbformat
 import pytest
-from conftest import notebook
+from conftest import SHORT_LIMITS, notebook, short_time_limits
 from fixtures.variants import MISTAKES
 
+from assignments.questions import get_question
 from grader.engine import notebook as notebook_stage
 from grader.engine.intake import TopicNotebook
 from grader.engine.judge import check, score
@@ -145,19 +146,24 @@ def test_error_status_and_knock_on_note(sandbox):
 def test_timeout_and_crash_statuses(sandbox):
     loops = "def greedy_probability(epsilon, k):\n    while True:\n        pass\n"
     dies = "def update_sample_average(Q, N, action, reward):\n    import os\n    os._exit(3)\n"
-    qs = graded(
-        sandbox,
-        "bandits",
-        {"greedy_probability": loops, "update_sample_average": dies},
-        only=[
-            "bandits.greedy_probability",
-            "bandits.update_sample_average",
-            "bandits.ANSWER_EXERCISE_2_1",
-        ],
-    )
+    with short_time_limits():  # the loop spends its whole limit, in each of its workers
+        qs = graded(
+            sandbox,
+            "bandits",
+            {"greedy_probability": loops, "update_sample_average": dies},
+            only=[
+                "bandits.greedy_probability",
+                "bandits.update_sample_average",
+                "bandits.ANSWER_EXERCISE_2_1",
+            ],
+        )
     t = qs["bandits.greedy_probability"]
     assert (t.status, t.points) == ("timeout", 0.0), t.message
-    assert t.message == score.MSG_TIMEOUT.format(limit=10.0, done=0, n=len(t.cases))
+    # the limit named is the one applied: the stated 10 s times the run's scale
+    stated = get_question("bandits.greedy_probability").time_limit
+    assert stated == 10.0
+    limit = stated * SHORT_LIMITS
+    assert t.message == score.MSG_TIMEOUT.format(limit=limit, done=0, n=len(t.cases))
     c = qs["bandits.update_sample_average"]
     assert (c.status, c.points) == ("error", 0.0)
     assert "exited (status 3)" in c.message
