@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from conftest import notebook, write_class
 
+from assignments.questions import questions_for
 from grader.commands import gradescope
 from grader.commands import main as cli_main
 from grader.engine import outdir, report
@@ -170,5 +171,15 @@ def test_gradescope_run_needs_its_layout(tmp_path):
         gradescope.run(tmp_path)
 
 
-def test_validate_command():
+def test_validate_command(monkeypatch, capsys):
+    """``validate`` end to end on one notebook (02, the quickest to grade): it builds the
+    reference and the stubs, grades them twice and compares.  What it checks on every
+    question, test_grading_classes.py checks on the session's reference class (full
+    marks, zero, and a second run byte for byte the same), which is graded anyway."""
+    from grader.commands import validate
+
+    monkeypatch.setattr(validate, "TOPICS", ("model_based",))
+    monkeypatch.setattr(validate, "QUESTIONS", questions_for("model_based"))
     assert cli_main(["validate"]) == 0
+    n = len(questions_for("model_based"))
+    assert f"validated {n} questions in 1 notebooks" in capsys.readouterr().out

@@ -1,11 +1,15 @@
 """Fixture classes graded end to end through the command line.
 
 The reference earns full marks, the stubs zero, correct solutions written
-differently full marks, and every typical mistake loses points on its own
-question and nowhere else.
+differently full marks, a second run grades the reference and the stubs byte for byte
+the same, and every typical mistake loses points on its own question and nowhere else.
 """
 
 from __future__ import annotations
+
+import csv
+import io
+import shutil
 
 import pytest
 from conftest import grade_cli, notebook, points, write_class
@@ -72,6 +76,31 @@ def test_gradebook_files(reference_class):
     assert html.count("<td style=") == 3 * len(QUESTIONS)  # the grid: every student, every question
     case = book["students"]["reference"]["questions"]["bandits.epsilon_greedy"]["cases"][0]
     assert set(case) >= {"label", "public", "score", "passed", "message"}
+
+
+def test_a_second_run_grades_the_reference_and_the_stubs_the_same(reference_class, tmp_path):
+    """Two runs agree on every question (what ``python -m grader validate`` checks with
+    two runs of its own; ``test_cli_pipeline.py`` runs the command on one notebook): the
+    reference and the stubs, graded again from nothing, get byte for byte the gradebook
+    entries, gradebook rows and feedback files they got in the session's class."""
+    subs, out, book = reference_class
+    students = ("reference", "stubs")
+    for student in students:  # the files' times kept: a submission's time is in its entry
+        shutil.copytree(subs / student, tmp_path / "subs" / student)
+    again = grade_cli(tmp_path / "subs", tmp_path / "out", "--jobs", "2")
+
+    def rows(folder):
+        text = (folder / "gradebook.csv").read_text()
+        return {r["student"]: r for r in csv.DictReader(io.StringIO(text))}
+
+    first_rows, again_rows = rows(out), rows(tmp_path / "out")
+    assert list(again["questions"]) == list(book["questions"])
+    for student in students:
+        assert again["students"][student] == book["students"][student], student
+        assert again_rows[student] == first_rows[student], student
+        for name in ("feedback.md", "feedback.html"):
+            first = (out / "students" / student / name).read_bytes()
+            assert (tmp_path / "out" / "students" / student / name).read_bytes() == first
 
 
 @pytest.mark.parametrize("topic", TOPICS)
