@@ -35,7 +35,7 @@ from grader.engine.sandbox.records import WorkerStartError
 ZYGOTE_ENV = "RLGRADER_ZYGOTE"
 #: how long the zygote may take to import numpy and gymnasium, and to fork a worker
 READY_SECONDS = 60.0
-FORK_SECONDS = 30.0
+FORK_SECONDS = 60.0
 #: how long a closed zygote may take to kill and reap its children before it is killed
 CLOSE_SECONDS = 5.0
 MSG_NO_ZYGOTE = MSG_NO_START.format(detail="its zygote did not: {why}")
@@ -156,7 +156,8 @@ class Zygote:
                     socket.send_fds(self.sock, [json.dumps(header).encode()], theirs)
                     pid = self._started.get(timeout=FORK_SECONDS)
                 except (OSError, queue.Empty) as exc:
-                    raise WorkerStartError(MSG_ZYGOTE_GONE.format(why=exc or "no answer")) from None
+                    why = str(exc) or f"no answer in {FORK_SECONDS:g} s"
+                    raise WorkerStartError(MSG_ZYGOTE_GONE.format(why=why)) from None
                 if pid <= 0:
                     raise WorkerStartError(MSG_ZYGOTE_GONE.format(why=self.gone or "no fork"))
                 proc = ZygoteProc(
