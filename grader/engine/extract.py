@@ -28,14 +28,13 @@ those are "not attempted" and never run.
 from __future__ import annotations
 
 import ast
-import collections
 import difflib
-import hashlib
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from grader.engine import made_once
 from grader.engine.cells import (
     NOTE_MAGIC_CELL,
     NOTE_SYNTAX,
@@ -252,49 +251,14 @@ def _first_line(text: str) -> str:
     return line
 
 
-#: the extractions made last in this process, by what they are made of (:func:`extract`)
-_MADE: collections.OrderedDict[str, Extraction] = collections.OrderedDict()
-#: how many :data:`_MADE` holds: a student's six notebooks, each read for its grading,
-#: its kept code and the callees of later notebooks, with room to spare
-MADE_KEPT = 24
-
-
-def _made_of(nb: Any, graded: Iterable[str] | None) -> str | None:
-    """What an extraction depends on, digested: each cell's type and source, in order,
-    and the graded names (None: a notebook of another shape, not remembered)."""
-    cells = nb.get("cells", []) if isinstance(nb, dict) else None
-    if not isinstance(cells, list):
-        return None
-    h = hashlib.sha256(repr(None if graded is None else sorted(graded)).encode())
-    for cell in cells:
-        if not isinstance(cell, dict):
-            return None
-        h.update(repr((cell.get("cell_type"), cell.get("source"))).encode("utf-8", "replace"))
-    return h.hexdigest()
-
-
 def extract(nb: Any, graded: Iterable[str] | None = None) -> Extraction:
     """The :class:`Extraction` of a notebook (a dict or an ``nbformat`` node).
 
     ``graded`` are the names the questions read (functions and answers); the
     statements they need are kept (:mod:`grader.engine.needs`), with every import.
     Without ``graded``, every function, class and ALL_CAPS name counts as graded.
-
-    The same cells with the same names give the same extraction, made once: the
-    grading, the kept code (:mod:`.kept`) and a later notebook's callees
-    (:mod:`.graded_callees`) read one notebook three times.  It is shared, so its
-    readers never change it."""
-    graded = None if graded is None else list(graded)
-    key = _made_of(nb, graded)
-    if key is not None and key in _MADE:
-        _MADE.move_to_end(key)
-        return _MADE[key]
-    result = _extract(nb, graded)
-    if key is not None:
-        _MADE[key] = result
-        while len(_MADE) > MADE_KEPT:
-            _MADE.popitem(last=False)
-    return result
+    Made once for the same cells and names (:mod:`.made_once`); shared, never changed."""
+    return made_once.extraction(_extract, nb, None if graded is None else list(graded))
 
 
 def _extract(nb: Any, graded: list[str] | None) -> Extraction:

@@ -87,8 +87,10 @@ def test_a_grader_failure_is_never_charged_and_the_next_run_grades_them(
 ):
     out = tmp_path / "out"
     _break_starts(monkeypatch, failures=2)  # ann fails twice: grader_error
+    # one grading process: the broken starts are counted in this one (a pool's processes
+    # would each count their own)
     args = ["grade", str(pair), "--out", str(out), "--only", *ONLY, "--isolation", PROCESS]
-    assert cli_main([*args, "--quiet"]) == 3
+    assert cli_main([*args, "--jobs", "1", "--quiet"]) == 3
     err = capsys.readouterr().err
     assert MSG_GRADER_ERRORS.format(n=1, names="ann") in err
     book = json.loads((out / "gradebook.json").read_text())

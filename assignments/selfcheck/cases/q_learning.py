@@ -277,10 +277,8 @@ SARSA_UPDATE = [
 # ------------------------------------------------------------- q_learning and sarsa
 _cliff = Fresh.gym("CliffWalking-v1")
 _grid = Fresh.gym("rlcourse/GridWorld4x3-v0")
-#: the learners' public runs (the grader replays the same runs through the update rule);
-#: the same-seed pair on CliffWalking, whose only randomness is the behaviour's: a
-#: generator that ignores the seed gives the same table for another seed there (in a
-#: noisy world the environment's seed alone would change it), in as few episodes as show it
+#: the learners' public runs (the grader replays them); the same-seed pair on CliffWalking,
+#: whose only randomness is the behaviour's: there a seed-ignoring generator shows
 _SHAPE_SEED = Inputs((_cliff, 3), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
 _PATH = Inputs((_cliff, 100), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
 #: SARSA's run is judged by its table, not by a greedy policy: a shorter one will do

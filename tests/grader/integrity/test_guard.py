@@ -123,6 +123,7 @@ def test_a_bug_in_the_judge_is_that_notebooks_grader_error(tmp_path, monkeypatch
 
 def test_a_bug_in_extraction_names_the_extract_stage(tmp_path, monkeypatch):
     from grader.engine import extract as extract_stage
+    from grader.engine import made_once
 
     real_names_of = extract_stage.names_of
 
@@ -132,6 +133,7 @@ def test_a_bug_in_extraction_names_the_extract_stage(tmp_path, monkeypatch):
         return real_names_of(node, *a, **k)
 
     monkeypatch.setattr(extract_stage, "names_of", buggy)
+    monkeypatch.setattr(made_once, "_MADE", type(made_once._MADE)())  # none made yet
     out = tmp_path / "out"
     status, book = _grade(_class(tmp_path), out)
     _assert_only_bob_hit(book, status, out, "extract")

@@ -4,13 +4,8 @@
 * ``epsilon_greedy``: statistical.  Each case draws ``N_DRAWS`` actions from one
   generator and tests every action's frequency against its exact probability
   (``epsilon / k`` plus ``(1 - epsilon) / |argmax|`` for the greedy ones) with a
-  binomial z-test at 5 sigma; a probability of 0 or 1 is tested exactly (its case
-  draws ``EXACT_DRAWS``: one wrong action fails it).  ``N_DRAWS`` is sized for the
-  subtlest planted mistake, exploring among the other actions only: at 1500
-  draws its expected count is 8.9 standard deviations off in the fixed case with
-  epsilon = 0.2 (9.7 at epsilon = 0.3), far past the 5 sigma of the test
-  (3000 draws gave 12.6; ties to the lowest index and a swapped epsilon are off
-  by 31 and 26 or more).  One
+  binomial z-test at 5 sigma; a probability of 0 or 1 exactly (``EXACT_DRAWS``);
+  ``N_DRAWS`` sized for the subtlest planted mistake (8.9 sigma off: grader/README).  One
   case checks that the same seed gives the same draws (no hidden global state).
   Any correct use of the generator passes.
 * ``update_sample_average``: replayed over a sequence of pulls, every ``(Q, N)``

@@ -111,7 +111,7 @@ STATED: dict[str, dict[str, str]] = {
     },
     "exploration.q_learning_exploration": {
         "env.reset(seed=seed) before the first episode": (
-            "the same seed twice (GridWorld4x3, 20 episodes)"
+            "the same seed twice (GridWorld4x3, 5 episodes)"
         ),
         "terminated or truncated": "rlcourse/Cross-v0, k = 5.0",
         "r if terminated": "rlcourse/Cross-v0, k = 5.0",
