@@ -278,7 +278,7 @@ SARSA_UPDATE = [
 _cliff = Fresh.gym("CliffWalking-v1")
 _grid = Fresh.gym("rlcourse/GridWorld4x3-v0")
 #: the learners' public runs (the grader replays them); the same-seed pair on CliffWalking,
-#: whose only randomness is the behaviour's: there a seed-ignoring generator shows
+#: where the behaviour is the only randomness, so a generator that ignores its seed shows
 _SHAPE_SEED = Inputs((_cliff, 3), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 3})
 _PATH = Inputs((_cliff, 100), {"alpha": 0.5, "gamma": 1.0, "epsilon": 0.1, "seed": 0})
 #: SARSA's run is judged by its table, not by a greedy policy: a shorter one will do
@@ -302,10 +302,11 @@ def _learner_shape_and_seed(name: str, hint: str):
     def run(fn):
         kwargs = _SHAPE_SEED.kwargs
         call = call_text(name, _SHAPE_SEED.args, kwargs)
-        a = np.asarray(fn(_cliff.make(), *_SHAPE_SEED.args[1:], **kwargs), dtype=float)
+        env, *rest = _SHAPE_SEED.args
+        a = np.asarray(fn(env.make(), *rest, **kwargs), dtype=float)
         if a.shape != (48, 4):
             return Failure(call, "Q of shape (48, 4)", f"shape {a.shape}", hint=hint)
-        b = np.asarray(fn(_cliff.make(), *_SHAPE_SEED.args[1:], **kwargs), dtype=float)
+        b = np.asarray(fn(env.make(), *rest, **kwargs), dtype=float)
         if not np.array_equal(a, b):
             return Failure(
                 call + ", twice",
@@ -323,7 +324,8 @@ def _learns_path(name: str, want: str, ok, hint: str, inputs: Inputs = _PATH):
     def run(fn):
         kwargs = inputs.kwargs
         call = call_text(name, inputs.args, kwargs)
-        Q = np.asarray(fn(_cliff.make(), *inputs.args[1:], **kwargs), dtype=float)
+        env, *rest = inputs.args
+        Q = np.asarray(fn(env.make(), *rest, **kwargs), dtype=float)
         if Q.shape != (48, 4):
             return Failure(call, "Q of shape (48, 4)", f"shape {Q.shape}", hint=hint)
         if ok is None:
@@ -363,9 +365,7 @@ Q_LEARNING = [
         _learns_path("q_learning", "return -13 along the cliff edge", lambda G: G == -13, _HINT_QL),
         inputs=_PATH,
     ),
-    seeded_once(
-        "q_learning", _grid, (3,), _SEED_ONCE, 3
-    ),  # short episodes: resets are what it checks
+    seeded_once("q_learning", _grid, (3,), _SEED_ONCE, 3),  # resets: short episodes do
 ]
 #: SARSA's greedy policy is not judged by its return (the grader does not either: a
 #: correct SARSA whose ties go to the lowest index may loop at the cliff's edge); the
