@@ -326,8 +326,7 @@ class Sandbox:
                 cmd = group.join_command(cmd)
         try:
             if self.zygote and level != UID:  # uid: jail.uid_command's private /tmp, IPC
-                name = f"{_slot}-{counter}"
-                proc = zygote.fork_worker(self, level, uid, env, group, write_fd, cwd, name)
+                proc = zygote.fork_worker(self, level, uid, env, group, write_fd, cwd)
             else:
                 proc = processes.popen_worker(cmd, write_fd, self.run_dir)
         except BaseException as exc:

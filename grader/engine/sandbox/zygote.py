@@ -199,7 +199,7 @@ class Zygote:
             self.log.unlink()
 
 
-def fork_worker(sandbox, level, uid, env, group, write_fd, cwd, name) -> ZygoteProc:
+def fork_worker(sandbox, level, uid, env, group, write_fd, cwd) -> ZygoteProc:
     """A worker of ``sandbox`` forked from the zygote of its interpreter (started on
     first use); at ``namespace`` the header carries its jail's steps
     (:func:`jail.namespace_steps`, up to the old root's unmount), which the forked
